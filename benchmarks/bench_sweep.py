@@ -1,42 +1,85 @@
 """Sweep scaling (issue #5): a 200-point sweep of 0.2 s runs on 1 and on 2 local workers.
 
-Prints the wall time of each (store, progress and parquet output included; the kernels are
-loaded before timing) and the speed-up ratio; the target is >= 1.8x from 1 to 2 workers.
+Each repetition runs the sweep with 1 worker and then with 2 (fresh output directories; the store,
+the worker start-up, the commits and the parquet output are all inside the timing; the kernels
+are loaded once before). Prints every repetition, then two speed-ups 1 -> 2 workers:
 
-    python benchmarks/bench_sweep.py [--points 200]
+- from the best time of each (as ``timeit`` reports: interference from other processes and from
+  the host only ever adds time, so the minimum is the closest to what the code itself costs);
+- the median of the per-repetition ratios (what a run on a busy machine may show).
+
+The target is >= 1.8x. For reference, each repetition also times the bare computation of the same
+points (``compute_points``) in this process and split over two forked processes (no pool, no
+store, no output): the ratio of those is what the host's two cores give at best at that moment
+(on a shared VM the second busy core slows both by a few per cent), and the sweep's share of it
+is its efficiency.
+
+    python benchmarks/bench_sweep.py [--points 200] [--repeat 5]
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import statistics
 import tempfile
 import time
 from pathlib import Path
 
-from dtclab.sweep import _warm_up, run_sweep
+from dtclab.sweep import _warm_up, compute_points, run_sweep
 from dtclab.sweepspec import load_sweep
+
+
+def _bare(base: dict, items: list, processes: int) -> float:
+    """Wall time of computing ``items`` here (1) or split over forked processes (> 1)."""
+    t0 = time.perf_counter()
+    if processes == 1:
+        compute_points(base, items)
+        return time.perf_counter() - t0
+    pids, size = [], -(-len(items) // processes)
+    for k in range(processes):
+        pid = os.fork()
+        if pid == 0:  # pragma: no cover - child
+            compute_points(base, items[k * size:(k + 1) * size])  # contiguous: every kind in each
+            os._exit(0)
+        pids.append(pid)
+    for pid in pids:
+        os.waitpid(pid, 0)
+    return time.perf_counter() - t0
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--points", type=int, default=200)
+    ap.add_argument("--repeat", type=int, default=5)
     args = ap.parse_args()
     n_speed = args.points // 4
     doc = {"base": {"operation": {"duration": 0.2, "settle": 0.1}, "control": {"delay": 1}},
            "axes": {"operation.speed_rpm": [50.0 + 1350.0 * i / max(n_speed - 1, 1) for i in range(n_speed)],
                     "control.kind": ["conventional", "predictive", "kang_sul", "shyu"]}}
     sweep = load_sweep(doc)
-    _warm_up(sweep.base)
-    times = {}
-    with tempfile.TemporaryDirectory() as tmp:
-        for workers in (1, 2):
-            t0 = time.perf_counter()
-            run_sweep(sweep, Path(tmp) / f"w{workers}", workers=workers)
-            times[workers] = time.perf_counter() - t0
     n = len(sweep.points)
-    for w, t in times.items():
-        print(f"{n} points, {w} worker{'s' if w > 1 else ' '}: {t:6.3f} s ({n / t:7.1f} points/s)")
-    print(f"speed-up 1 -> 2 workers: {times[1] / times[2]:.2f}x (target >= 1.8x)")
+    _warm_up(sweep.base)
+    items = [(p.index, p.key, p.overrides) for p in sweep.points]
+    times: dict[int, list[float]] = {1: [], 2: []}
+    bare: dict[int, list[float]] = {1: [], 2: []}
+    with tempfile.TemporaryDirectory() as tmp:
+        for rep in range(args.repeat):
+            for workers in (1, 2):
+                t0 = time.perf_counter()
+                run_sweep(sweep, Path(tmp) / f"r{rep}-w{workers}", workers=workers)
+                times[workers].append(time.perf_counter() - t0)
+                bare[workers].append(_bare(sweep.base, items, workers))
+            print(f"repetition {rep + 1}: 1 worker {times[1][-1]:6.3f} s, 2 workers {times[2][-1]:6.3f} s, "
+                  f"ratio {times[1][-1] / times[2][-1]:.2f}   (bare computation: ratio {bare[1][-1] / bare[2][-1]:.2f})")
+    best = {w: min(t) for w, t in times.items()}
+    for w, t in best.items():
+        print(f"{n} points, {w} worker{'s' if w > 1 else ' '}: best {t:6.3f} s ({n / t:7.1f} points/s)")
+    median = statistics.median(a / b for a, b in zip(times[1], times[2]))
+    host = min(bare[1]) / min(bare[2])
+    print(f"host: two bare processes compute {host:.2f}x as fast as one (best times)")
+    print(f"speed-up 1 -> 2 workers: {best[1] / best[2]:.2f}x from the best times ({best[1] / best[2] / host:.0%} "
+          f"of the host's), {median:.2f}x median of the repetitions (target >= 1.8x)")
 
 
 if __name__ == "__main__":

@@ -114,6 +114,6 @@ def test_report_explains_an_unfinished_sweep(tmp_path):
     sw = load_sweep({"base": {"operation": {"duration": 0.03, "settle": 0.02}},
                      "axes": {"control.kind": ["conventional", "predictive"]}})
     with Store(tmp_path / "sw", sw.fingerprint) as store:
-        store.commit([(0, sw.points[0].key, sw.points[0].overrides, {"ripple_factor": 0.5}, 0.01)])
+        store.commit([(0, sw.points[0].key, {"ripple_factor": 0.5}, 0.01)])
     with pytest.raises(DtclabInputError, match=r"unfinished sweep \(1 points stored\)"):
         write_report(tmp_path / "sw")

@@ -66,6 +66,15 @@ def _table(out: Path):
     return {r["point"]: r for r in t.to_pylist()}
 
 
+@pytest.mark.parametrize("doc", [_doc(), {"base": BASE, "points": [{"control.kind": "shyu", "control.delay": 0},
+                                                                   {"operation.speed_rpm": 300.0}]}])
+def test_the_written_sweep_file_loads_as_the_same_sweep(tmp_path, doc):
+    sw = load_sweep(doc)
+    run_sweep(sw, tmp_path / "s", workers=0)
+    again = load_sweep(tmp_path / "s" / "sweep.toml")
+    assert again.fingerprint == sw.fingerprint and again.points == sw.points
+
+
 def test_serial_sweep_equals_direct_simulation(tmp_path):
     sw = load_sweep(_doc())
     run_sweep(sw, tmp_path / "s", workers=1)
@@ -81,9 +90,15 @@ def test_serial_sweep_equals_direct_simulation(tmp_path):
 
 
 def test_parallel_processes_equal_serial(tmp_path):
+    import threading
+
     sw = load_sweep(_doc())
+    threads = threading.active_count()
     run_sweep(sw, tmp_path / "serial", workers=1)
     run_sweep(sw, tmp_path / "par", workers=2)
+    # the workers have been waited for: no pool thread is left that would keep the next sweep
+    # of this process from forking
+    assert threading.active_count() == threads
     a, b = _table(tmp_path / "serial"), _table(tmp_path / "par")
     for i in a:
         assert {k: a[i][k] for k in METRIC_KEYS} == {k: b[i][k] for k in METRIC_KEYS}
@@ -220,6 +235,16 @@ def test_list_valued_axes_are_stored_as_json(tmp_path):
     assert rows[3]["operation.torque_steps"] == "[[0.025, 5.0]]"
 
 
+def test_a_store_of_another_layout_is_refused(tmp_path):
+    sw = load_sweep(_doc())
+    run_sweep(sw, tmp_path / "s", workers=0)
+    with sqlite3.connect(tmp_path / "s" / "store.sqlite") as conn:  # as an older dtclab wrote it
+        conn.execute("UPDATE meta SET value = 'idx,point_key,overrides,metrics,wall_s' WHERE key = 'layout'")
+    with pytest.raises(DtclabInputError, match="another version of dtclab") as info:
+        run_sweep(sw, tmp_path / "s", workers=0)
+    assert info.value.key == "--out"
+
+
 def test_a_second_sweep_on_the_same_directory_is_refused_while_one_runs(tmp_path):
     from dtclab.store import Store
 
@@ -284,3 +309,15 @@ def test_sigterm_stops_the_workers_and_keeps_finished_points(tmp_path):
     run_sweep(load_sweep(sweep_file), out, workers=2, start=lambda done, total: seen.append(done))
     assert seen == [stored]  # the resume computes only what is missing
     assert sorted(r["point"] for r in pq.read_table(out / "results.parquet").to_pylist()) == list(range(40))
+
+
+def test_chunks_partition_the_points_in_order_within_the_budget():
+    from dtclab.sweep import CHUNK_PERIODS, _chunks
+
+    items = list(range(300))
+    periods = [1000] * 150 + [150_000] * 150  # cheap points, then points worth most of a chunk each
+    chunks = _chunks(items, periods, workers=2)
+    assert [i for c in chunks for i in c] == items  # every point once, in order
+    assert len(chunks[0]) == 64  # the guided size, capped
+    assert all(len(c) == 1 or sum(periods[i] for i in c) <= CHUNK_PERIODS for c in chunks)
+    assert all(len(c) == 1 for c in chunks[-4:])  # single points at the end

@@ -1,6 +1,8 @@
 """A loss-free, resumable result store for sweeps (SQLite, one transaction per commit).
 
-``DIR/store.sqlite`` holds the sweep's fingerprint and one row per finished point. Rows are
+``DIR/store.sqlite`` holds the sweep's fingerprint and one row per finished point: its index, its
+key (a digest of its overrides), its wall time and one ``REAL`` column per metric of
+:data:`dtclab.metrics.METRIC_KEYS` (``NULL`` where undefined). Rows are
 inserted in transactions: a process killed at any instant leaves every point either fully
 committed or absent — never torn, never twice (the point index is the primary key). Re-running
 the same sweep computes only the missing points; a different sweep is refused, and so is a
@@ -11,25 +13,27 @@ second sweep running into the same directory at the same time (an exclusive lock
 from __future__ import annotations
 
 import fcntl
-import json
 import os
 import sqlite3
 from pathlib import Path
 from typing import Iterable
 
 from .errors import DtclabInputError
+from .metrics import METRIC_KEYS
 from .outdir import MARKER, mark
 
-_SCHEMA = """
+#: Layout of the points table; a store of another layout (another dtclab version) is refused.
+_LAYOUT = "idx,point_key,wall_s," + ",".join(METRIC_KEYS)
+_SCHEMA = f"""
 CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
 CREATE TABLE IF NOT EXISTS points (
     idx INTEGER PRIMARY KEY,
     point_key TEXT NOT NULL,
-    overrides TEXT NOT NULL,
-    metrics TEXT NOT NULL,
-    wall_s REAL NOT NULL
+    wall_s REAL NOT NULL,
+    {", ".join(f"{k} REAL" for k in METRIC_KEYS)}
 );
 """
+_INSERT = f"INSERT OR IGNORE INTO points VALUES ({', '.join('?' * (3 + len(METRIC_KEYS)))})"
 
 
 class Store:
@@ -65,12 +69,17 @@ class Store:
             self.conn.execute("PRAGMA synchronous=NORMAL")
             self.conn.executescript(_SCHEMA)
             with self._tx():
-                self.conn.execute("INSERT OR IGNORE INTO meta VALUES ('fingerprint', ?)", (fingerprint,))
-            stored = self.conn.execute("SELECT value FROM meta WHERE key = 'fingerprint'").fetchone()[0]
+                self.conn.executemany("INSERT OR IGNORE INTO meta VALUES (?, ?)",
+                                      [("fingerprint", fingerprint), ("layout", _LAYOUT)])
+            stored = dict(self.conn.execute("SELECT key, value FROM meta"))
         except sqlite3.DatabaseError as exc:
             self.close()
             raise DtclabInputError("--out", f"{self.path} is unreadable ({exc}); delete it to start over") from None
-        if stored != fingerprint:
+        if stored.get("layout") != _LAYOUT:
+            self.close()
+            raise DtclabInputError("--out", f"{self.path} was written by another version of dtclab (its table "
+                                   "layout differs); delete it, or use another --out directory, to start over")
+        if stored["fingerprint"] != fingerprint:
             self.close()
             raise DtclabInputError(
                 "--out", f"{d} holds the results of a different sweep (its base or points changed); use "
@@ -102,15 +111,18 @@ class Store:
         return {r[0] for r in self.conn.execute("SELECT idx FROM points")}
 
     def commit(self, rows: Iterable[tuple]) -> None:
-        """Commit ``(idx, point_key, overrides, metrics, wall_s)`` rows in one transaction."""
-        rows = [(i, k, json.dumps(o, sort_keys=True), json.dumps(m, allow_nan=False), w) for i, k, o, m, w in rows]
+        """Commit ``(idx, point_key, metrics, wall_s)`` rows in one transaction (``metrics`` maps
+        :data:`~dtclab.metrics.METRIC_KEYS` to floats; a missing, NaN or None value is NULL)."""
+        rows = [(i, k, w, *(m.get(key) for key in METRIC_KEYS)) for i, k, m, w in rows]
         with self._tx():
-            self.conn.executemany("INSERT OR IGNORE INTO points VALUES (?, ?, ?, ?, ?)", rows)
+            self.conn.executemany(_INSERT, rows)
 
-    def rows(self) -> list[tuple[int, dict, dict, float]]:
-        """Every committed point ``(idx, overrides, metrics, wall_s)``, by index."""
-        return [(i, json.loads(o), json.loads(m), w)
-                for i, o, m, w in self.conn.execute("SELECT idx, overrides, metrics, wall_s FROM points ORDER BY idx")]
+    def columns(self) -> dict[str, list]:
+        """Every committed point by index, as columns: ``idx``, ``wall_s`` and one per metric
+        (None where undefined)."""
+        names = ("idx", "wall_s", *METRIC_KEYS)
+        rows = self.conn.execute(f"SELECT {', '.join(names)} FROM points ORDER BY idx").fetchall()
+        return {name: list(col) for name, col in zip(names, zip(*rows))} if rows else {name: [] for name in names}
 
     def close(self) -> None:
         conn = getattr(self, "conn", None)

@@ -19,8 +19,10 @@ every metric of ``dtclab run`` and the wall time. Sweeps store metrics only: the
 from __future__ import annotations
 
 import concurrent.futures as cf
+import contextlib
 import ctypes
 import gc
+import itertools
 import json
 import multiprocessing as mp
 import os
@@ -52,7 +54,8 @@ SweepProgress = Callable[[int, int], None]
 
 
 def compute_points(base: dict, items: list) -> list:
-    """Worker task: simulate ``[(index, key, overrides), …]``; returns store rows."""
+    """Worker task: simulate ``[(index, key, overrides), …]``; returns the store's rows
+    ``(index, key, metrics, wall_s)``."""
     rows = []
     for index, key, overrides in items:
         t0 = time.perf_counter()
@@ -60,7 +63,7 @@ def compute_points(base: dict, items: list) -> list:
             metrics = simulate(point_scenario(base, overrides)).metrics
         except DtclabInputError as exc:
             raise DtclabInputError(exc.key, f"{exc.message} (in sweep point {index})") from None
-        rows.append((index, key, overrides, json_ready(metrics), time.perf_counter() - t0))
+        rows.append((index, key, json_ready(metrics), time.perf_counter() - t0))
     return rows
 
 
@@ -92,12 +95,13 @@ def _spawned_worker(parent: int, base: dict) -> None:
 
 
 def _chunks(items: list, periods: list, workers: int) -> list:
-    """Guided chunks: a quarter of the remaining points per worker at first (at most 32, and at
-    most ``CHUNK_PERIODS`` simulated periods), shrinking to single points at the end, so few tasks
-    are shipped, commits never wait long, and no worker idles while the last ones run."""
+    """Guided self-scheduling (Polychronopoulos & Kuck, 1987): each chunk takes the remaining
+    points divided by the workers (at most 64, and at most ``CHUNK_PERIODS`` simulated periods),
+    shrinking to single points at the end, so few tasks are shipped (each costs this process
+    about 0.3 ms), commits never wait long, and no worker idles while the last ones run."""
     out, i = [], 0
     while i < len(items):
-        size = max(1, min(32, (len(items) - i) // (4 * max(workers, 1))))
+        size = max(1, min(64, (len(items) - i) // max(workers, 1)))
         j, budget = i, 0
         while j < len(items) and j - i < size and (j == i or budget + periods[j] <= CHUNK_PERIODS):
             budget += periods[j]
@@ -108,10 +112,13 @@ def _chunks(items: list, periods: list, workers: int) -> list:
 
 
 class _Committer:
-    """Collects finished rows and commits them at least every ``COMMIT_EVERY_S``."""
+    """Collects finished rows and commits them at least every ``COMMIT_EVERY_S``; runs
+    ``housekeeping`` once, when the first rows arrive (the workers are busy by then)."""
 
-    def __init__(self, store: Store, done: int, total: int, progress: Optional[SweepProgress]) -> None:
+    def __init__(self, store: Store, done: int, total: int, progress: Optional[SweepProgress],
+                 housekeeping: Callable[[], None]) -> None:
         self.store, self.count, self.total, self.progress = store, done, total, progress
+        self.housekeeping: Optional[Callable[[], None]] = housekeeping
         self.pending: list = []
         self.last = time.perf_counter()
 
@@ -121,6 +128,7 @@ class _Committer:
         self.tick()
         if self.progress is not None:
             self.progress(self.count, self.total)
+        self._housekeep()
 
     def tick(self) -> None:
         if time.perf_counter() - self.last >= COMMIT_EVERY_S or self.count == self.total:
@@ -131,11 +139,21 @@ class _Committer:
             self.store.commit(self.pending)
             self.pending.clear()
         self.last = time.perf_counter()
+        self._housekeep()
+
+    def _housekeep(self) -> None:
+        job, self.housekeeping = self.housekeeping, None
+        if job is not None:
+            job()
 
 
-def _run_local(sweep: Sweep, chunks: list, workers: int, sink: _Committer, ready: Callable[[], None]) -> None:
+def _run_local(sweep: Sweep, chunks: list, workers: int, sink: _Committer, ready: Callable[[], None],
+               cleanup: contextlib.ExitStack) -> None:
     """``workers`` worker processes compute the chunks while this process commits them;
-    ``workers = 0`` computes them here, one point at a time (no parallelism; for debugging)."""
+    ``workers = 0`` computes them here, one point at a time (no parallelism; for debugging).
+
+    Once every chunk is in, ``cleanup`` ends the workers and waits for them.
+    """
     if workers <= 0:
         ready()
         for chunk in chunks:
@@ -156,19 +174,26 @@ def _run_local(sweep: Sweep, chunks: list, workers: int, sink: _Committer, ready
         pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"),
                                       initializer=_spawned_worker, initargs=(parent, sweep.base))
     try:
-        # submitting starts (forks) every worker; only then may other threads (progress bars) start
-        waiting = {pool.submit(compute_points, sweep.base, chunk) for chunk in chunks}
+        # two chunks in flight per worker: one computing, one queued (submitting everything at once
+        # would keep the pool's feeder threads from the interpreter while the workers wait).
+        # Submitting starts (forks) every worker; only then may other threads (progress bars) start.
+        todo = iter(chunks)
+        waiting = {pool.submit(compute_points, sweep.base, chunk) for chunk in itertools.islice(todo, 2 * workers)}
         ready()
         while waiting:
             finished, waiting = cf.wait(waiting, timeout=COMMIT_EVERY_S, return_when=cf.FIRST_COMPLETED)
+            waiting |= {pool.submit(compute_points, sweep.base, chunk) for chunk in itertools.islice(todo, len(finished))}
             for fut in finished:
                 sink.add(fut.result())
             sink.tick()
-    finally:
-        # all results are in, or an error or interrupt is on its way up: stop what is queued and
-        # let the workers exit in the background
+    except BaseException:  # an error or interrupt: stop what is queued, let the workers exit meanwhile
         pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    finally:
         gc.unfreeze()
+    # every chunk is in: end the idle workers once the results are written, and wait for them (no
+    # pool thread may outlive the sweep: the next sweep of this process could not fork)
+    cleanup.callback(pool.shutdown)
 
 
 def _connect(scheduler: str):
@@ -225,14 +250,16 @@ def run_sweep(sweep: Sweep, out: "str | Path", workers: Optional[int] = None, sc
     start : callable(done, total), optional
         Called once before computing, with the points already in the store.
     """
-    client = _connect(scheduler) if scheduler else None
-    try:
+    with contextlib.ExitStack() as cleanup:  # closed after the results are written
+        client = _connect(scheduler) if scheduler else None
+        if client is not None:
+            cleanup.callback(client.close)
         with Store(out, sweep.fingerprint) as store:
             out = store.directory
-            _write_atomically(out / "sweep.toml", sweep.to_toml())
             done = store.done()
             todo = [p for p in sweep.points if p.index not in done]
-            sink = _Committer(store, len(sweep.points) - len(todo), len(sweep.points), progress)
+            sink = _Committer(store, len(sweep.points) - len(todo), len(sweep.points), progress,
+                              lambda: _write_atomically(out / "sweep.toml", sweep.to_toml()))
             items = [(p.index, p.key, p.overrides) for p in todo]
             periods = [p.periods for p in todo]
 
@@ -248,13 +275,10 @@ def run_sweep(sweep: Sweep, out: "str | Path", workers: Optional[int] = None, sc
                     _run_dask(sweep, client, _chunks(items, periods, n), sink, ready)
                 else:
                     n = (os.cpu_count() or 1) if workers is None else workers
-                    _run_local(sweep, _chunks(items, periods, max(n, 1)), n, sink, ready)
+                    _run_local(sweep, _chunks(items, periods, max(n, 1)), n, sink, ready, cleanup)
             finally:
                 sink.flush()  # an error, Ctrl-C or SIGTERM keeps what was computed
             return write_results(sweep, store, out)
-    finally:
-        if client is not None:
-            client.close()
 
 
 def _write_atomically(path: Path, text: str) -> None:
@@ -276,14 +300,14 @@ def _column(values: list) -> Any:
 
 def write_results(sweep: Sweep, store: Store, out: Path) -> Path:
     """Write ``results.parquet`` (atomically) from the store: one row per point."""
-    rows = store.rows()
+    stored = store.columns()
     points = {p.index: p for p in sweep.points}
-    columns = {"point": pa.array([r[0] for r in rows], type=pa.int64())}
+    columns = {"point": pa.array(stored["idx"], type=pa.int64())}
     for key in sweep.swept_keys:
-        columns[key] = _column([points[r[0]].values.get(key) for r in rows])
+        columns[key] = _column([points[i].values.get(key) for i in stored["idx"]])
     for key in METRIC_KEYS:
-        columns[key] = _column([r[2].get(key) for r in rows])
-    columns["wall_s"] = pa.array([r[3] for r in rows], type=pa.float64())
+        columns[key] = pa.array(stored[key], type=pa.float64())
+    columns["wall_s"] = pa.array(stored["wall_s"], type=pa.float64())
     base_toml = tomli_w.dumps(sweep.base)
     table = pa.table(columns).replace_schema_metadata(
         {b"dtclab.base": base_toml.encode(), b"dtclab.sweep": sweep.fingerprint.encode()})

@@ -66,11 +66,14 @@ class Sweep:
         The runs, in order.
     swept_keys : tuple of str
         Dotted keys that vary (column names of the results table).
+    source : dict
+        How the points were given: ``{"axes": {...}}`` (a grid) or ``{"points": [...]}``.
     """
 
     base: dict
     points: tuple
     swept_keys: tuple
+    source: dict
 
     @property
     def fingerprint(self) -> str:
@@ -82,8 +85,9 @@ class Sweep:
         return point_scenario(self.base, point.overrides)
 
     def to_toml(self) -> str:
-        """The sweep as an explicit TOML document (base + points)."""
-        return tomli_w.dumps({"base": self.base, "points": [p.overrides for p in self.points]})
+        """The sweep as a TOML document: the resolved base and the axes or points as given
+        (:func:`load_sweep` of it gives the same sweep)."""
+        return tomli_w.dumps({"base": self.base, **self.source})
 
 
 def _digest(obj: Any) -> str:
@@ -176,7 +180,8 @@ def load_sweep(source: "str | Path | dict") -> Sweep:
         dump = sc.model_dump()
         points.append(Point(i, ov, key, {k: ov[k] if k in ov else _dotted_get(dump, k) for k in swept},
                             sc.n_periods))
-    return Sweep(base=base_doc, points=tuple(points), swept_keys=swept)
+    source = {"axes": doc["axes"]} if "axes" in doc else {"points": doc["points"]}
+    return Sweep(base=base_doc, points=tuple(points), swept_keys=swept, source=source)
 
 
 def _expand(doc: dict):
