@@ -310,14 +310,3 @@ def test_sigterm_stops_the_workers_and_keeps_finished_points(tmp_path):
     assert seen == [stored]  # the resume computes only what is missing
     assert sorted(r["point"] for r in pq.read_table(out / "results.parquet").to_pylist()) == list(range(40))
 
-
-def test_chunks_partition_the_points_in_order_within_the_budget():
-    from dtclab.sweep import CHUNK_PERIODS, _chunks
-
-    items = list(range(300))
-    periods = [1000] * 150 + [150_000] * 150  # cheap points, then points worth most of a chunk each
-    chunks = _chunks(items, periods, workers=2)
-    assert [i for c in chunks for i in c] == items  # every point once, in order
-    assert len(chunks[0]) == 64  # the guided size, capped
-    assert all(len(c) == 1 or sum(periods[i] for i in c) <= CHUNK_PERIODS for c in chunks)
-    assert all(len(c) == 1 for c in chunks[-4:])  # single points at the end

@@ -8,8 +8,8 @@ workers of an existing Dask cluster (``--scheduler tcp://host:port``).
 Finished points are committed to the store (:mod:`dtclab.store`) at least every
 ``COMMIT_EVERY_S`` seconds, in one transaction with the others finished meanwhile: whole, never
 twice. A sweep killed at any instant loses at most the points computed since the last commit and
-recomputes only those on the next run. Chunks are small (guided sizes, and a budget of simulated
-periods), so a commit never waits long for a chunk. When all points are in, ``results.parquet``
+recomputes only those on the next run. Chunks are small (:mod:`dtclab.schedule`), so a commit
+never waits long for one. When all points are in, ``results.parquet``
 is written atomically with one row per point: ``point``, every swept key (columns named by the
 dotted key; the base's value where a point does not set the key; lists and tables as JSON text),
 every metric of ``dtclab run`` and the wall time. Sweeps store metrics only: the base has
@@ -22,7 +22,6 @@ import concurrent.futures as cf
 import contextlib
 import ctypes
 import gc
-import itertools
 import json
 import multiprocessing as mp
 import os
@@ -40,14 +39,13 @@ import tomli_w
 from .errors import DtclabInputError
 from .metrics import METRIC_KEYS
 from .outdir import json_ready
+from .schedule import Schedule
 from .simulation import simulate
 from .store import Store
 from .sweepspec import Sweep, point_scenario
 
 #: Finished points are committed at least this often [s] (each commit is one transaction).
 COMMIT_EVERY_S = 0.25
-#: Most simulated periods in one chunk of work (≈ 0.05–0.5 s of computation).
-CHUNK_PERIODS = 200_000
 
 #: Callback (points done, points total).
 SweepProgress = Callable[[int, int], None]
@@ -94,23 +92,6 @@ def _spawned_worker(parent: int, base: dict) -> None:
     _warm_up(base)
 
 
-def _chunks(items: list, periods: list, workers: int) -> list:
-    """Guided self-scheduling (Polychronopoulos & Kuck, 1987): each chunk takes the remaining
-    points divided by the workers (at most 64, and at most ``CHUNK_PERIODS`` simulated periods),
-    shrinking to single points at the end, so few tasks are shipped (each costs this process
-    about 0.3 ms), commits never wait long, and no worker idles while the last ones run."""
-    out, i = [], 0
-    while i < len(items):
-        size = max(1, min(64, (len(items) - i) // max(workers, 1)))
-        j, budget = i, 0
-        while j < len(items) and j - i < size and (j == i or budget + periods[j] <= CHUNK_PERIODS):
-            budget += periods[j]
-            j += 1
-        out.append(items[i:j])
-        i = j
-    return out
-
-
 class _Committer:
     """Collects finished rows and commits them at least every ``COMMIT_EVERY_S``; runs
     ``housekeeping`` once, when the first rows arrive (the workers are busy by then)."""
@@ -147,7 +128,35 @@ class _Committer:
             job()
 
 
-def _run_local(sweep: Sweep, chunks: list, workers: int, sink: _Committer, ready: Callable[[], None],
+def _drive(schedule: Schedule, submit: Callable[[list], Any], finished_of: Callable[[list], list],
+           sink: _Committer, ready: Callable[[], None], waiting: list) -> None:
+    """Keep ``schedule.in_flight`` chunks submitted (submitting everything at once would also keep
+    the pool's threads from the interpreter while the workers wait for their first chunk); feed
+    the finished rows to the schedule's cost estimates and to the store. ``waiting`` holds the
+    unfinished futures (for the caller to cancel on an error)."""
+
+    def top_up() -> None:
+        while len(waiting) < schedule.in_flight:
+            chunk = schedule.next_chunk()
+            if not chunk:
+                return
+            waiting.append(submit(chunk))
+
+    top_up()
+    ready()
+    while waiting:
+        finished = finished_of(waiting)
+        waiting[:] = [f for f in waiting if f not in finished]
+        results = [f.result() for f in finished]
+        for rows in results:
+            schedule.record(rows)
+        top_up()
+        for rows in results:
+            sink.add(rows)
+        sink.tick()
+
+
+def _run_local(sweep: Sweep, schedule: Schedule, workers: int, sink: _Committer, ready: Callable[[], None],
                cleanup: contextlib.ExitStack) -> None:
     """``workers`` worker processes compute the chunks while this process commits them;
     ``workers = 0`` computes them here, one point at a time (no parallelism; for debugging).
@@ -156,9 +165,11 @@ def _run_local(sweep: Sweep, chunks: list, workers: int, sink: _Committer, ready
     """
     if workers <= 0:
         ready()
-        for chunk in chunks:
+        while chunk := schedule.next_chunk():
             for item in chunk:
-                sink.add(compute_points(sweep.base, [item]))
+                rows = compute_points(sweep.base, [item])
+                schedule.record(rows)
+                sink.add(rows)
         return
     parent = os.getpid()
     if "fork" in mp.get_all_start_methods() and threading.active_count() == 1:
@@ -174,18 +185,10 @@ def _run_local(sweep: Sweep, chunks: list, workers: int, sink: _Committer, ready
         pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"),
                                       initializer=_spawned_worker, initargs=(parent, sweep.base))
     try:
-        # two chunks in flight per worker: one computing, one queued (submitting everything at once
-        # would keep the pool's feeder threads from the interpreter while the workers wait).
-        # Submitting starts (forks) every worker; only then may other threads (progress bars) start.
-        todo = iter(chunks)
-        waiting = {pool.submit(compute_points, sweep.base, chunk) for chunk in itertools.islice(todo, 2 * workers)}
-        ready()
-        while waiting:
-            finished, waiting = cf.wait(waiting, timeout=COMMIT_EVERY_S, return_when=cf.FIRST_COMPLETED)
-            waiting |= {pool.submit(compute_points, sweep.base, chunk) for chunk in itertools.islice(todo, len(finished))}
-            for fut in finished:
-                sink.add(fut.result())
-            sink.tick()
+        # submitting starts (forks) every worker; only then may other threads (progress bars) start
+        _drive(schedule, lambda chunk: pool.submit(compute_points, sweep.base, chunk),
+               lambda fs: cf.wait(fs, timeout=COMMIT_EVERY_S, return_when=cf.FIRST_COMPLETED).done,
+               sink, ready, [])
     except BaseException:  # an error or interrupt: stop what is queued, let the workers exit meanwhile
         pool.shutdown(wait=False, cancel_futures=True)
         raise
@@ -207,26 +210,21 @@ def _connect(scheduler: str):
                                f"{str(exc).splitlines()[0] if str(exc) else ''})") from None
 
 
-def _run_dask(sweep: Sweep, client, chunks: list, sink: _Committer, ready: Callable[[], None]) -> None:
+def _run_dask(sweep: Sweep, client, schedule: Schedule, sink: _Committer, ready: Callable[[], None]) -> None:
     from distributed import wait
 
+    def finished_of(futures: list) -> list:
+        try:
+            wait(futures, timeout=COMMIT_EVERY_S, return_when="FIRST_COMPLETED")
+        except TimeoutError:
+            pass
+        return [f for f in futures if f.done()]
+
     client.run(_warm_up, sweep.base)
-    waiting = [client.submit(compute_points, sweep.base, chunk, pure=False) for chunk in chunks]
-    ready()
+    waiting: list = []
     try:
-        while waiting:
-            try:
-                wait(waiting, timeout=COMMIT_EVERY_S, return_when="FIRST_COMPLETED")
-            except TimeoutError:
-                pass
-            still = []
-            for fut in waiting:
-                if fut.done():
-                    sink.add(fut.result())
-                else:
-                    still.append(fut)
-            waiting = still
-            sink.tick()
+        _drive(schedule, lambda chunk: client.submit(compute_points, sweep.base, chunk, pure=False),
+               finished_of, sink, ready, waiting)
     finally:
         client.cancel(waiting)
 
@@ -258,10 +256,13 @@ def run_sweep(sweep: Sweep, out: "str | Path", workers: Optional[int] = None, sc
             out = store.directory
             done = store.done()
             todo = [p for p in sweep.points if p.index not in done]
-            sink = _Committer(store, len(sweep.points) - len(todo), len(sweep.points), progress,
-                              lambda: _write_atomically(out / "sweep.toml", sweep.to_toml()))
-            items = [(p.index, p.key, p.overrides) for p in todo]
-            periods = [p.periods for p in todo]
+            base_toml = tomli_w.dumps(sweep.base)
+
+            def housekeeping() -> None:  # while the workers compute
+                _write_atomically(out / "sweep.toml", sweep.to_toml())
+                _write_atomically(out / "base.toml", base_toml)
+
+            sink = _Committer(store, len(sweep.points) - len(todo), len(sweep.points), progress, housekeeping)
 
             def ready() -> None:
                 if start is not None:
@@ -272,13 +273,13 @@ def run_sweep(sweep: Sweep, out: "str | Path", workers: Optional[int] = None, sc
                     ready()
                 elif client is not None:
                     n = max(len(client.scheduler_info().get("workers", {})), 1)
-                    _run_dask(sweep, client, _chunks(items, periods, n), sink, ready)
+                    _run_dask(sweep, client, Schedule(todo, sweep.swept_keys, n), sink, ready)
                 else:
                     n = (os.cpu_count() or 1) if workers is None else workers
-                    _run_local(sweep, _chunks(items, periods, max(n, 1)), n, sink, ready, cleanup)
+                    _run_local(sweep, Schedule(todo, sweep.swept_keys, n), n, sink, ready, cleanup)
             finally:
                 sink.flush()  # an error, Ctrl-C or SIGTERM keeps what was computed
-            return write_results(sweep, store, out)
+            return write_results(sweep, store, out, base_toml)
 
 
 def _write_atomically(path: Path, text: str) -> None:
@@ -298,8 +299,9 @@ def _column(values: list) -> Any:
     return pa.array([None if v is None else json.dumps(v, sort_keys=True) for v in values], type=pa.string())
 
 
-def write_results(sweep: Sweep, store: Store, out: Path) -> Path:
-    """Write ``results.parquet`` (atomically) from the store: one row per point."""
+def write_results(sweep: Sweep, store: Store, out: Path, base_toml: str) -> Path:
+    """Write ``results.parquet`` (atomically) from the store: one row per point, ``base_toml``
+    (the resolved base scenario) in its metadata."""
     stored = store.columns()
     points = {p.index: p for p in sweep.points}
     columns = {"point": pa.array(stored["idx"], type=pa.int64())}
@@ -308,7 +310,6 @@ def write_results(sweep: Sweep, store: Store, out: Path) -> Path:
     for key in METRIC_KEYS:
         columns[key] = pa.array(stored[key], type=pa.float64())
     columns["wall_s"] = pa.array(stored["wall_s"], type=pa.float64())
-    base_toml = tomli_w.dumps(sweep.base)
     table = pa.table(columns).replace_schema_metadata(
         {b"dtclab.base": base_toml.encode(), b"dtclab.sweep": sweep.fingerprint.encode()})
     target = out / "results.parquet"
@@ -316,5 +317,4 @@ def write_results(sweep: Sweep, store: Store, out: Path) -> Path:
     os.close(fd)
     pq.write_table(table, tmp)
     os.replace(tmp, target)
-    _write_atomically(out / "base.toml", base_toml)
     return target

@@ -22,6 +22,7 @@ written (``axes.operation.speed_rpm``, ``points[3].control.kind``, ``base.contro
 from __future__ import annotations
 
 import copy
+import functools
 import hashlib
 import itertools
 import json
@@ -75,7 +76,7 @@ class Sweep:
     swept_keys: tuple
     source: dict
 
-    @property
+    @functools.cached_property
     def fingerprint(self) -> str:
         """Identity of the whole sweep (base and every point): a store refuses any other."""
         return _digest({"base": self.base, "points": [p.overrides for p in self.points]})
