@@ -63,7 +63,7 @@ def _makespan_gap(kinds: list[str], cost_per_period: dict[str, float], workers: 
 
 
 @pytest.mark.parametrize("repeats", [37, 51])
-@pytest.mark.parametrize("workers", [2, 3, 4])
+@pytest.mark.parametrize("workers", [2, 3, 4, 8])
 def test_the_tail_goes_costliest_first_so_the_workers_finish_together(repeats, workers):
     kinds = ["conventional", "predictive", "kang_sul", "shyu"] * repeats  # the benchmark's grid order
     per_period = {"conventional": 0.9, "predictive": 2.6, "kang_sul": 3.4, "shyu": 4.7}  # µs, as measured

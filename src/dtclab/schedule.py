@@ -18,8 +18,9 @@ where none share them.
 
 from __future__ import annotations
 
+import math
 from collections import deque
-from typing import Any, Callable, Sequence
+from typing import Sequence
 
 #: Most points in one chunk.
 MAX_CHUNK = 64
@@ -47,15 +48,11 @@ class Schedule:
     def __init__(self, points: Sequence, swept_keys: Sequence[str], workers: int) -> None:
         self._pending = deque(points)
         self._workers = max(workers, 1)
-        keys = [k for k in swept_keys if any(_categorical(p.values.get(k)) for p in points)]
-        self._group = {p.index: tuple(repr(p.values.get(k)) for k in keys) for p in points}
-        self._periods = {p.index: p.periods for p in points}
+        self._keys = [k for k in swept_keys if any(_categorical(p.values.get(k)) for p in points)]
+        self._points = {p.index: p for p in points}
         self._rates: dict[tuple, list[float]] = {}  # group -> [wall time, periods] finished
         self._total = [0.0, 0.0]
         self._stale = True  # new costs since the tail was last sorted
-
-    def __len__(self) -> int:
-        return len(self._pending)
 
     @property
     def in_flight(self) -> int:
@@ -66,46 +63,42 @@ class Schedule:
     def next_chunk(self) -> list:
         """The next chunk (an empty list when every point is handed out)."""
         if len(self._pending) >= MAX_CHUNK * self._workers:  # full-sized chunks, in the sweep's order
-            return self._take(lambda chunk, p: len(chunk) < MAX_CHUNK)
+            return self._take(math.inf)
         # the tail: the costliest points first, each chunk worth its share of the remaining cost
         if self._stale:
             self._pending = deque(sorted(self._pending, key=self._cost, reverse=True))
             self._stale = False
-        share = sum(map(self._cost, self._pending)) / self._workers
-        spent = [0.0]
-
-        def room(chunk: list, p) -> bool:
-            spent[0] += self._cost(p)
-            return spent[0] <= share
-
-        return self._take(room)
-
-    def _take(self, more: Callable[[list, Any], bool]) -> list:
-        """Points from the front while ``more(chunk, next point)`` and the period budget allow
-        (at least one)."""
-        chunk, budget = [], 0
-        while self._pending:
-            p = self._pending[0]
-            if chunk and (budget + p.periods > CHUNK_PERIODS or not more(chunk, p)):
-                break
-            if not chunk:
-                more(chunk, p)
-            self._pending.popleft()
-            budget += p.periods
-            chunk.append((p.index, p.key, p.overrides))
-        return chunk
+        return self._take(sum(map(self._cost, self._pending)) / self._workers)
 
     def record(self, rows: Sequence[tuple]) -> None:
         """Learn from finished store rows ``(index, key, metrics, wall_s)``."""
         for index, _key, _metrics, wall in rows:
-            rate = self._rates.setdefault(self._group[index], [0.0, 0.0])
-            for acc in (rate, self._total):
+            point = self._points[index]
+            for acc in (self._rates.setdefault(self._group(point), [0.0, 0.0]), self._total):
                 acc[0] += wall
-                acc[1] += self._periods[index]
-        self._stale = self._stale or bool(rows)
+                acc[1] += point.periods
+            self._stale = True
+
+    def _take(self, share: float) -> list:
+        """Points from the front: at least one, then while the chunk stays within ``MAX_CHUNK``
+        points, ``CHUNK_PERIODS`` periods and ``share`` of estimated cost."""
+        chunk, periods, cost = [], 0, 0.0
+        while self._pending and len(chunk) < MAX_CHUNK:
+            p = self._pending[0]
+            c = self._cost(p) if share < math.inf else 0.0
+            if chunk and (periods + p.periods > CHUNK_PERIODS or cost + c > share):
+                break
+            self._pending.popleft()
+            periods, cost = periods + p.periods, cost + c
+            chunk.append((p.index, p.key, p.overrides))
+        return chunk
+
+    def _group(self, point) -> tuple:
+        return tuple(repr(point.values.get(k)) for k in self._keys)
 
     def _cost(self, point) -> float:
-        wall, periods = self._rates.get(self._group[point.index], self._total)
+        """Estimated wall time [s] (or periods, before anything is measured)."""
+        wall, periods = self._rates.get(self._group(point), self._total)
         if periods == 0:
             wall, periods = self._total
         return point.periods * (wall / periods if periods else 1.0)
