@@ -1,5 +1,6 @@
 """The sweep schedule: chunks partition the points within their budget, and the costliest points of
-the tail go first so that the workers finish together (checked on a simulated 2-worker run)."""
+the tail go first so that the workers finish together (checked on simulated runs of 2–8 workers
+with the measured per-period costs of the four controllers)."""
 
 from __future__ import annotations
 

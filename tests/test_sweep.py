@@ -54,6 +54,9 @@ def test_explicit_points():
     ({"base": BASE}, "sweep", "exactly one"),
     ({"base": BASE, "axes": {"a": [1]}, "points": [{"a": 1}]}, "sweep", "exactly one"),
     ({"base": BASE, "axes": {"control.kind": ["x"]}, "extra": 1}, "extra", "unknown key"),
+    ({"base": BASE, "axes": {"control.sample_times": [None]}}, "axes.control.sample_times", "TOML has no null"),
+    ({"base": BASE, "points": [{"control.kind": "shyu"}, {"operation.torque_steps": [[0.01, None]]}]},
+     "points[1].operation.torque_steps", "TOML has no null"),
 ])
 def test_bad_sweep_files_get_named_key_errors(doc, key, fragment):
     with pytest.raises(DtclabInputError) as info:
@@ -237,12 +240,19 @@ def test_list_valued_axes_are_stored_as_json(tmp_path):
 
 def test_a_store_of_another_layout_is_refused(tmp_path):
     sw = load_sweep(_doc())
-    run_sweep(sw, tmp_path / "s", workers=0)
-    with sqlite3.connect(tmp_path / "s" / "store.sqlite") as conn:  # as an older dtclab wrote it
-        conn.execute("UPDATE meta SET value = 'idx,point_key,overrides,metrics,wall_s' WHERE key = 'layout'")
-    with pytest.raises(DtclabInputError, match="another version of dtclab") as info:
-        run_sweep(sw, tmp_path / "s", workers=0)
-    assert info.value.key == "--out"
+    out = tmp_path / "s"
+    out.mkdir()
+    with sqlite3.connect(out / "store.sqlite") as conn:  # as dtclab 0.1 before the metric columns wrote it
+        conn.executescript("CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);"
+                           "CREATE TABLE points (idx INTEGER PRIMARY KEY, point_key TEXT NOT NULL,"
+                           " overrides TEXT NOT NULL, metrics TEXT NOT NULL, wall_s REAL NOT NULL);")
+        conn.execute("INSERT INTO meta VALUES ('fingerprint', ?)", (sw.fingerprint,))
+        conn.execute("INSERT INTO points VALUES (0, ?, '{}', '{}', 0.1)", (sw.points[0].key,))
+    conn.close()
+    for _ in range(2):  # refused, and left as it was
+        with pytest.raises(DtclabInputError, match="another version of dtclab") as info:
+            run_sweep(sw, out, workers=0)
+        assert info.value.key == "--out"
 
 
 def test_a_second_sweep_on_the_same_directory_is_refused_while_one_runs(tmp_path):
@@ -310,3 +320,45 @@ def test_sigterm_stops_the_workers_and_keeps_finished_points(tmp_path):
     assert seen == [stored]  # the resume computes only what is missing
     assert sorted(r["point"] for r in pq.read_table(out / "results.parquet").to_pylist()) == list(range(40))
 
+
+
+def _sweep_cli(tmp_path: Path) -> tuple[list, Path, Path]:
+    speeds = [100.0 + 25.0 * i for i in range(40)]
+    sweep_file = tmp_path / "sweep.toml"
+    sweep_file.write_text(f'[base]\noperation.duration = 0.5\noperation.settle = 0.1\ncontrol.kind = "predictive"\n'
+                          f'[axes]\n"operation.speed_rpm" = {speeds}\n')
+    out = tmp_path / "out"
+    return [sys.executable, "-m", "dtclab.cli", "sweep", str(sweep_file), "--out", str(out), "--workers", "2"], \
+        sweep_file, out
+
+
+def _all_gone(pids: list[int], within: float) -> bool:
+    deadline = time.time() + within
+    while any(_alive(p) for p in pids) and time.time() < deadline:
+        time.sleep(0.05)
+    return not any(_alive(p) for p in pids)
+
+
+def test_sigkill_of_the_command_alone_leaves_no_worker_and_no_lock(tmp_path):
+    cmd, sweep_file, out = _sweep_cli(tmp_path)
+    proc = _start_and_wait_for_commits(cmd, out, 2, stderr=subprocess.DEVNULL)
+    workers = _children(proc.pid)
+    proc.kill()  # SIGKILL to the main process only: its workers must not outlive it
+    proc.wait()
+    assert workers and _all_gone(workers, within=10.0)
+    run_sweep(load_sweep(sweep_file), out, workers=2)  # the directory is not locked by an orphan
+    assert sorted(r["point"] for r in pq.read_table(out / "results.parquet").to_pylist()) == list(range(40))
+
+
+def test_a_killed_worker_is_a_one_line_error_that_keeps_the_stored_points(tmp_path):
+    cmd, _, out = _sweep_cli(tmp_path)
+    proc = _start_and_wait_for_commits(cmd, out, 2, stderr=subprocess.PIPE, text=True)
+    workers = _children(proc.pid)
+    os.kill(workers[0], signal.SIGKILL)  # as the out-of-memory killer would
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 1
+    assert "a worker process died (killed by SIGKILL" in err and "Traceback" not in err
+    assert len([line for line in err.splitlines() if line.strip()]) == 1
+    stored = _committed(out / "store.sqlite")
+    assert stored >= 2 and f"{stored} of 40 points are stored" in err
+    assert _all_gone(workers, within=5.0)

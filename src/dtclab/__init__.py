@@ -1,7 +1,7 @@
 """dtclab: simulate, compare and tune direct torque control of induction-motor drives."""
 
 from .control import BuiltinController, Controller, Measurement
-from .errors import DtclabInputError
+from .errors import DtclabInputError, DtclabRunError
 from .machine import MachineParams, machine_preset, preset_names
 from .openloop import OpenLoopResult, simulate_voltage
 from .result import Result, Waveforms
@@ -14,6 +14,7 @@ __all__ = [
     "BuiltinController",
     "Controller",
     "DtclabInputError",
+    "DtclabRunError",
     "MachineParams",
     "Measurement",
     "OpenLoopResult",

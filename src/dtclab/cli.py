@@ -21,7 +21,7 @@ from rich.progress import (
     TimeRemainingColumn,
 )
 
-from .errors import DtclabInputError
+from .errors import DtclabInputError, DtclabRunError
 
 try:  # typer >= 0.25 vendors click
     from typer._click.exceptions import NoArgsIsHelpError, UsageError
@@ -54,10 +54,10 @@ def progress_bar() -> Progress:
                     TimeElapsedColumn(), TimeRemainingColumn(), console=_err, transient=True)
 
 
-def fail(exc: DtclabInputError) -> None:
-    """Print the one-line input error and exit with code 2."""
+def fail(exc: "DtclabInputError | DtclabRunError") -> None:
+    """Print the one-line error and exit: code 2 for bad input, 1 for a run that could not finish."""
     _err.print(Text.assemble(("error: ", "bold red"), str(exc)), soft_wrap=True)
-    raise typer.Exit(code=2)
+    raise typer.Exit(code=2 if isinstance(exc, DtclabInputError) else 1)
 
 
 @app.command()
@@ -145,7 +145,7 @@ def sweep(
     try:
         spec = load_sweep(sweep_file)
         path = run_sweep(spec, out, workers=workers, scheduler=scheduler, start=start, progress=progress)
-    except DtclabInputError as exc:
+    except (DtclabInputError, DtclabRunError) as exc:
         bar.stop()
         fail(exc)
     except KeyboardInterrupt:

@@ -1,7 +1,7 @@
-"""The one error type dtclab raises for bad input.
+"""The error types dtclab raises: bad input, and runs that could not finish for another reason.
 
-Every message names the offending field (as a dotted scenario key where there is one) and the
-allowed range, so the command line can print it as one line and exit with code 2.
+Every input-error message names the offending field (as a dotted scenario key where there is one)
+and the allowed range, so the command line can print it as one line and exit with code 2.
 """
 
 from __future__ import annotations
@@ -26,6 +26,18 @@ class DtclabInputError(ValueError):
     def __reduce__(self):
         # picklable with both arguments, so errors raised in worker processes arrive intact
         return (type(self), (self.key, self.message))
+
+
+class DtclabRunError(RuntimeError):
+    """A run that could not finish although its input is valid (e.g. a sweep's worker process
+    was killed); the message is one line and says what was kept."""
+
+    def __init__(self, message: str) -> None:
+        self.message = one_line(message)
+        super().__init__(self.message)
+
+    def __reduce__(self):
+        return (type(self), (self.message,))
 
 
 def one_line(text: str) -> str:

@@ -69,9 +69,10 @@ class Store:
             self.conn.execute("PRAGMA synchronous=NORMAL")
             self.conn.executescript(_SCHEMA)
             with self._tx():
-                self.conn.executemany("INSERT OR IGNORE INTO meta VALUES (?, ?)",
-                                      [("fingerprint", fingerprint), ("layout", _LAYOUT)])
-            stored = dict(self.conn.execute("SELECT key, value FROM meta"))
+                stored = dict(self.conn.execute("SELECT key, value FROM meta"))
+                if not stored:  # a new store
+                    stored = {"fingerprint": fingerprint, "layout": _LAYOUT}
+                    self.conn.executemany("INSERT INTO meta VALUES (?, ?)", list(stored.items()))
         except sqlite3.DatabaseError as exc:
             self.close()
             raise DtclabInputError("--out", f"{self.path} is unreadable ({exc}); delete it to start over") from None
@@ -79,7 +80,7 @@ class Store:
             self.close()
             raise DtclabInputError("--out", f"{self.path} was written by another version of dtclab (its table "
                                    "layout differs); delete it, or use another --out directory, to start over")
-        if stored["fingerprint"] != fingerprint:
+        if stored.get("fingerprint") != fingerprint:
             self.close()
             raise DtclabInputError(
                 "--out", f"{d} holds the results of a different sweep (its base or points changed); use "

@@ -36,7 +36,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import tomli_w
 
-from .errors import DtclabInputError
+from .errors import DtclabInputError, DtclabRunError, one_line
 from .metrics import METRIC_KEYS
 from .outdir import json_ready
 from .schedule import Schedule
@@ -78,7 +78,12 @@ def _warm_up(base: dict) -> None:
 
 
 def _die_with_parent(parent: int) -> None:
-    """Worker initialiser: end this worker when the sweep's process ends, however it ends."""
+    """Worker initialiser: end this worker when the sweep's process ends, however it ends.
+
+    SIGTERM gets its default action back first: a worker forked from a process that turns
+    SIGTERM into an exception (the command line does, to commit before it stops) would catch it
+    inside a task, report it to a parent that is gone and wait for work forever."""
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
     try:
         ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG (Linux)
     except (AttributeError, OSError):
@@ -94,7 +99,8 @@ def _spawned_worker(parent: int, base: dict) -> None:
 
 class _Committer:
     """Collects finished rows and commits them at least every ``COMMIT_EVERY_S``; runs
-    ``housekeeping`` once, when the first rows arrive (the workers are busy by then)."""
+    ``housekeeping`` once, when the first rows arrive (the workers are busy by then) or at the
+    first commit, whichever comes first (a resumed sweep with nothing left, an interrupt)."""
 
     def __init__(self, store: Store, done: int, total: int, progress: Optional[SweepProgress],
                  housekeeping: Callable[[], None]) -> None:
@@ -130,10 +136,9 @@ class _Committer:
 
 def _drive(schedule: Schedule, submit: Callable[[list], Any], finished_of: Callable[[list], list],
            sink: _Committer, ready: Callable[[], None], waiting: list) -> None:
-    """Keep ``schedule.in_flight`` chunks submitted (submitting everything at once would also keep
-    the pool's threads from the interpreter while the workers wait for their first chunk); feed
-    the finished rows to the schedule's cost estimates and to the store. ``waiting`` holds the
-    unfinished futures (for the caller to cancel on an error)."""
+    """Keep ``schedule.in_flight`` chunks submitted, feed the finished rows to the schedule's cost
+    estimates and to the store; ``waiting`` holds the unfinished futures (for the caller to cancel
+    on an error). A chunk that failed is raised once the others that finished with it are stored."""
 
     def top_up() -> None:
         while len(waiting) < schedule.in_flight:
@@ -147,13 +152,23 @@ def _drive(schedule: Schedule, submit: Callable[[list], Any], finished_of: Calla
     while waiting:
         finished = finished_of(waiting)
         waiting[:] = [f for f in waiting if f not in finished]
-        results = [f.result() for f in finished]
-        for rows in results:
+        failed = []
+        for fut in finished:
+            try:
+                rows = fut.result()
+            except BaseException as exc:  # noqa: BLE001 - raised below, after storing the others
+                failed.append(exc)
+                continue
             schedule.record(rows)
-        top_up()
-        for rows in results:
             sink.add(rows)
+        if failed:
+            raise failed[0]
+        top_up()
         sink.tick()
+
+
+def _stored_so_far(sink: _Committer) -> str:
+    return f"{sink.count} of {sink.total} points are stored; run the same command again to compute the rest"
 
 
 def _run_local(sweep: Sweep, schedule: Schedule, workers: int, sink: _Committer, ready: Callable[[], None],
@@ -172,6 +187,7 @@ def _run_local(sweep: Sweep, schedule: Schedule, workers: int, sink: _Committer,
                 sink.add(rows)
         return
     parent = os.getpid()
+    before = set(mp.active_children())
     if "fork" in mp.get_all_start_methods() and threading.active_count() == 1:
         # fork: the workers start at once with the compiled kernels already loaded. Only safe in a
         # single-threaded process (a lock held by another thread would stay locked in the child).
@@ -184,19 +200,43 @@ def _run_local(sweep: Sweep, schedule: Schedule, workers: int, sink: _Committer,
     else:  # fresh interpreters that load the kernels themselves (about a second each)
         pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"),
                                       initializer=_spawned_worker, initargs=(parent, sweep.base))
+    ours: list = []
+
+    def started() -> None:  # the first chunks are submitted: the workers exist
+        ours.extend(p for p in mp.active_children() if p not in before)
+        ready()
+
     try:
         # submitting starts (forks) every worker; only then may other threads (progress bars) start
         _drive(schedule, lambda chunk: pool.submit(compute_points, sweep.base, chunk),
                lambda fs: cf.wait(fs, timeout=COMMIT_EVERY_S, return_when=cf.FIRST_COMPLETED).done,
-               sink, ready, [])
-    except BaseException:  # an error or interrupt: stop what is queued, let the workers exit meanwhile
-        pool.shutdown(wait=False, cancel_futures=True)
+               sink, started, [])
+    except BaseException as exc:
+        # an error or interrupt: end the workers now (their running chunks would be thrown away)
+        # and wait for the pool, so that nothing of it outlives the sweep
+        ours.extend(p for p in mp.active_children() if p not in before and p not in ours)
+        for proc in ours:
+            proc.terminate()
+        pool.shutdown(wait=True, cancel_futures=True)
+        if isinstance(exc, cf.BrokenExecutor):
+            dead = ", ".join(sorted({_exit_reason(p.exitcode) for p in ours if p.exitcode not in (None, 0, -15)}))
+            raise DtclabRunError(f"a worker process died ({dead or 'unknown cause'}); "
+                                 f"{_stored_so_far(sink)}") from None
         raise
     finally:
         gc.unfreeze()
     # every chunk is in: end the idle workers once the results are written, and wait for them (no
     # pool thread may outlive the sweep: the next sweep of this process could not fork)
     cleanup.callback(pool.shutdown)
+
+
+def _exit_reason(code: int) -> str:
+    if code < 0:
+        try:
+            return f"killed by {signal.Signals(-code).name}" + (", out of memory?" if code == -9 else "")
+        except ValueError:
+            return f"killed by signal {-code}"
+    return f"exit code {code}"
 
 
 def _connect(scheduler: str):
@@ -211,7 +251,7 @@ def _connect(scheduler: str):
 
 
 def _run_dask(sweep: Sweep, client, schedule: Schedule, sink: _Committer, ready: Callable[[], None]) -> None:
-    from distributed import wait
+    from distributed import KilledWorker, wait
 
     def finished_of(futures: list) -> list:
         try:
@@ -225,6 +265,9 @@ def _run_dask(sweep: Sweep, client, schedule: Schedule, sink: _Committer, ready:
     try:
         _drive(schedule, lambda chunk: client.submit(compute_points, sweep.base, chunk, pure=False),
                finished_of, sink, ready, waiting)
+    except KilledWorker as exc:
+        raise DtclabRunError(f"Dask workers died computing a chunk ({one_line(exc)}); "
+                             f"{_stored_so_far(sink)}") from None
     finally:
         client.cancel(waiting)
 
@@ -271,11 +314,11 @@ def run_sweep(sweep: Sweep, out: "str | Path", workers: Optional[int] = None, sc
             try:
                 if not todo:
                     ready()
-                elif client is not None:
-                    n = max(len(client.scheduler_info().get("workers", {})), 1)
-                    _run_dask(sweep, client, Schedule(todo, sweep.swept_keys, n), sink, ready)
-                else:
-                    n = (os.cpu_count() or 1) if workers is None else workers
+                elif client is not None:  # one chunk computing per worker thread
+                    n = sum(w.get("nthreads", 1) for w in client.scheduler_info().get("workers", {}).values())
+                    _run_dask(sweep, client, Schedule(todo, sweep.swept_keys, max(n, 1)), sink, ready)
+                else:  # no more worker processes than points
+                    n = min((os.cpu_count() or 1) if workers is None else workers, len(todo))
                     _run_local(sweep, Schedule(todo, sweep.swept_keys, n), n, sink, ready, cleanup)
             finally:
                 sink.flush()  # an error, Ctrl-C or SIGTERM keeps what was computed
@@ -284,9 +327,13 @@ def run_sweep(sweep: Sweep, out: "str | Path", workers: Optional[int] = None, sc
 
 def _write_atomically(path: Path, text: str) -> None:
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".partial", dir=path.parent)
-    with os.fdopen(fd, "w", encoding="utf-8") as fh:
-        fh.write(text)
-    os.replace(tmp, path)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            fh.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
 
 
 def _column(values: list) -> Any:
@@ -315,6 +362,10 @@ def write_results(sweep: Sweep, store: Store, out: Path, base_toml: str) -> Path
     target = out / "results.parquet"
     fd, tmp = tempfile.mkstemp(prefix=".results.", suffix=".parquet.partial", dir=out)
     os.close(fd)
-    pq.write_table(table, tmp)
-    os.replace(tmp, target)
+    try:
+        pq.write_table(table, tmp)
+        os.replace(tmp, target)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
     return target

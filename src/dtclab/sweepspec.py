@@ -165,6 +165,11 @@ def load_sweep(source: "str | Path | dict") -> Sweep:
     if ("axes" in doc) == ("points" in doc):
         raise DtclabInputError("sweep", "give either [axes] (a grid) or [[points]] (an explicit list), exactly one")
     overrides, where = _expand(doc)
+    for i, ov in enumerate(overrides):
+        for k, v in ov.items():
+            if _holds_none(v):  # only possible in a sweep given as a dict
+                raise DtclabInputError(f"{where(i)[k]}{k}", "None cannot be written to sweep.toml (TOML has no "
+                                       "null); leave the key out to keep the base's value")
     swept = tuple(dict.fromkeys(k for ov in overrides for k in ov))
     points = []
     seen: dict[str, int] = {}
@@ -183,6 +188,14 @@ def load_sweep(source: "str | Path | dict") -> Sweep:
                             sc.n_periods))
     source = {"axes": doc["axes"]} if "axes" in doc else {"points": doc["points"]}
     return Sweep(base=base_doc, points=tuple(points), swept_keys=swept, source=source)
+
+
+def _holds_none(value: Any) -> bool:
+    if isinstance(value, dict):
+        return any(_holds_none(v) for v in value.values())
+    if isinstance(value, list):
+        return any(_holds_none(v) for v in value)
+    return value is None
 
 
 def _expand(doc: dict):
