@@ -362,3 +362,18 @@ def test_a_killed_worker_is_a_one_line_error_that_keeps_the_stored_points(tmp_pa
     stored = _committed(out / "store.sqlite")
     assert stored >= 2 and f"{stored} of 40 points are stored" in err
     assert _all_gone(workers, within=5.0)
+
+
+def test_a_failed_write_keeps_the_old_file_and_leaves_no_partial(tmp_path):
+    from dtclab.outdir import atomic_file
+
+    target = tmp_path / "results.parquet"
+    target.write_text("old")
+    with pytest.raises(RuntimeError):
+        with atomic_file(target) as tmp:
+            tmp.write_text("half")
+            raise RuntimeError("disk full")
+    assert target.read_text() == "old" and sorted(p.name for p in tmp_path.iterdir()) == ["results.parquet"]
+    with atomic_file(target) as tmp:
+        tmp.write_text("new")
+    assert target.read_text() == "new" and sorted(p.name for p in tmp_path.iterdir()) == ["results.parquet"]

@@ -68,6 +68,21 @@ def atomic_directory(target: "str | Path", kind: str = "result") -> Iterator[Pat
         shutil.rmtree(old, ignore_errors=True)
 
 
+@contextlib.contextmanager
+def atomic_file(target: "str | Path") -> Iterator[Path]:
+    """Yield a temporary path next to ``target`` that replaces it when the block succeeds (and is
+    removed when it fails): readers see the old file or the whole new one, never a part."""
+    target = Path(target)
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".partial", dir=target.parent)
+    os.close(fd)
+    try:
+        yield Path(tmp)
+        os.replace(tmp, target)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
 def json_ready(value: Any) -> Any:
     """Replace non-finite floats by None and numpy scalars by Python numbers, recursively."""
     if isinstance(value, dict):

@@ -12,7 +12,6 @@ import datetime as _dt
 import html
 import io
 import json
-import os
 import tomllib
 from pathlib import Path
 from typing import Any
@@ -26,6 +25,7 @@ from markdown_it import MarkdownIt  # noqa: E402
 from . import __version__  # noqa: E402
 from .errors import DtclabInputError  # noqa: E402
 from .metrics import METRIC_KEYS  # noqa: E402
+from .outdir import atomic_file  # noqa: E402
 
 UNITS = {"ripple_factor": "–", "torque_mean": "N·m", "torque_rms_error": "N·m", "torque_std": "N·m",
          "torque_bias": "N·m", "flux_mean": "Wb", "flux_rms_error": "Wb", "current_rms": "A",
@@ -219,7 +219,6 @@ def write_report(directory: "str | Path") -> Path:
     """Write ``DIRECTORY/report.html`` (atomically) and return its path."""
     _, page = render_report(directory)
     target = Path(directory) / "report.html"
-    tmp = target.with_name(".report.html.partial")
-    tmp.write_text(page, encoding="utf-8")
-    os.replace(tmp, target)
+    with atomic_file(target) as tmp:
+        tmp.write_text(page, encoding="utf-8")
     return target

@@ -26,7 +26,6 @@ import json
 import multiprocessing as mp
 import os
 import signal
-import tempfile
 import threading
 import time
 from pathlib import Path
@@ -38,7 +37,7 @@ import tomli_w
 
 from .errors import DtclabInputError, DtclabRunError, one_line
 from .metrics import METRIC_KEYS
-from .outdir import json_ready
+from .outdir import atomic_file, json_ready
 from .schedule import Schedule
 from .simulation import simulate
 from .store import Store
@@ -302,8 +301,9 @@ def run_sweep(sweep: Sweep, out: "str | Path", workers: Optional[int] = None, sc
             base_toml = tomli_w.dumps(sweep.base)
 
             def housekeeping() -> None:  # while the workers compute
-                _write_atomically(out / "sweep.toml", sweep.to_toml())
-                _write_atomically(out / "base.toml", base_toml)
+                for name, text in (("sweep.toml", sweep.to_toml()), ("base.toml", base_toml)):
+                    with atomic_file(out / name) as tmp:
+                        tmp.write_text(text, encoding="utf-8")
 
             sink = _Committer(store, len(sweep.points) - len(todo), len(sweep.points), progress, housekeeping)
 
@@ -323,17 +323,6 @@ def run_sweep(sweep: Sweep, out: "str | Path", workers: Optional[int] = None, sc
             finally:
                 sink.flush()  # an error, Ctrl-C or SIGTERM keeps what was computed
             return write_results(sweep, store, out, base_toml)
-
-
-def _write_atomically(path: Path, text: str) -> None:
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".partial", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def _column(values: list) -> Any:
@@ -360,12 +349,6 @@ def write_results(sweep: Sweep, store: Store, out: Path, base_toml: str) -> Path
     table = pa.table(columns).replace_schema_metadata(
         {b"dtclab.base": base_toml.encode(), b"dtclab.sweep": sweep.fingerprint.encode()})
     target = out / "results.parquet"
-    fd, tmp = tempfile.mkstemp(prefix=".results.", suffix=".parquet.partial", dir=out)
-    os.close(fd)
-    try:
+    with atomic_file(target) as tmp:
         pq.write_table(table, tmp)
-        os.replace(tmp, target)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
     return target
