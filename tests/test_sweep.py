@@ -148,31 +148,33 @@ def _start_and_wait_for_commits(cmd: list, out: Path, n: int, **popen) -> subpro
     return proc
 
 
-def test_sigkill_mid_sweep_then_resume_loses_and_duplicates_nothing(tmp_path):
-    speeds = [100.0 + 20.0 * i for i in range(40)]
-    doc = f"""
-[base]
-operation.duration = 0.5
-operation.settle = 0.1
-control.kind = "predictive"
-[axes]
-"operation.speed_rpm" = {speeds}
-"""
+#: A sweep long enough (80 points of 3 s, about 1 s of computing on two workers) to be stopped mid-run
+N_LONG = 80
+
+
+def _sweep_cli(tmp_path: Path) -> tuple[list, Path, Path]:
+    speeds = [100.0 + 15.0 * i for i in range(N_LONG)]
     sweep_file = tmp_path / "sweep.toml"
-    sweep_file.write_text(doc)
+    sweep_file.write_text(f'[base]\noperation.duration = 3.0\noperation.settle = 0.1\ncontrol.kind = "predictive"\n'
+                          f'[axes]\n"operation.speed_rpm" = {speeds}\n')
     out = tmp_path / "out"
-    cmd = [sys.executable, "-m", "dtclab.cli", "sweep", str(sweep_file), "--out", str(out), "--workers", "2"]
-    proc = _start_and_wait_for_commits(cmd, out, 4, stderr=subprocess.DEVNULL, start_new_session=True)
+    return [sys.executable, "-m", "dtclab.cli", "sweep", str(sweep_file), "--out", str(out), "--workers", "2"], \
+        sweep_file, out
+
+
+def test_sigkill_mid_sweep_then_resume_loses_and_duplicates_nothing(tmp_path):
+    cmd, sweep_file, out = _sweep_cli(tmp_path)
+    proc = _start_and_wait_for_commits(cmd, out, 1, stderr=subprocess.DEVNULL, start_new_session=True)
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
     partial = _committed(out / "store.sqlite")
-    assert 0 < partial < len(speeds), partial  # killed mid-run
+    assert 0 < partial < N_LONG, partial  # killed mid-run
     assert not (out / "results.parquet").exists()
     seen = []
     run_sweep(load_sweep(sweep_file), out, workers=2, start=lambda done, total: seen.append(done))
     assert seen == [partial]  # the resume computes only the missing points
     rows = pq.read_table(out / "results.parquet").to_pylist()
-    assert sorted(r["point"] for r in rows) == list(range(len(speeds)))  # every point exactly once
+    assert sorted(r["point"] for r in rows) == list(range(N_LONG))  # every point exactly once
     fresh_dir = tmp_path / "fresh"
     run_sweep(load_sweep(sweep_file), fresh_dir, workers=1)
     fresh = _table(fresh_dir)
@@ -300,12 +302,7 @@ def _alive(pid: int) -> bool:
 
 
 def test_sigterm_stops_the_workers_and_keeps_finished_points(tmp_path):
-    speeds = [100.0 + 25.0 * i for i in range(40)]
-    sweep_file = tmp_path / "sweep.toml"
-    sweep_file.write_text(f'[base]\noperation.duration = 0.5\noperation.settle = 0.1\ncontrol.kind = "predictive"\n'
-                          f'[axes]\n"operation.speed_rpm" = {speeds}\n')
-    out = tmp_path / "out"
-    cmd = [sys.executable, "-m", "dtclab.cli", "sweep", str(sweep_file), "--out", str(out), "--workers", "2"]
+    cmd, sweep_file, out = _sweep_cli(tmp_path)
     proc = _start_and_wait_for_commits(cmd, out, 2, stderr=subprocess.PIPE, text=True)
     workers = _children(proc.pid)
     proc.send_signal(signal.SIGTERM)  # the main process only, not its group
@@ -318,18 +315,7 @@ def test_sigterm_stops_the_workers_and_keeps_finished_points(tmp_path):
     seen = []
     run_sweep(load_sweep(sweep_file), out, workers=2, start=lambda done, total: seen.append(done))
     assert seen == [stored]  # the resume computes only what is missing
-    assert sorted(r["point"] for r in pq.read_table(out / "results.parquet").to_pylist()) == list(range(40))
-
-
-
-def _sweep_cli(tmp_path: Path) -> tuple[list, Path, Path]:
-    speeds = [100.0 + 25.0 * i for i in range(40)]
-    sweep_file = tmp_path / "sweep.toml"
-    sweep_file.write_text(f'[base]\noperation.duration = 0.5\noperation.settle = 0.1\ncontrol.kind = "predictive"\n'
-                          f'[axes]\n"operation.speed_rpm" = {speeds}\n')
-    out = tmp_path / "out"
-    return [sys.executable, "-m", "dtclab.cli", "sweep", str(sweep_file), "--out", str(out), "--workers", "2"], \
-        sweep_file, out
+    assert sorted(r["point"] for r in pq.read_table(out / "results.parquet").to_pylist()) == list(range(N_LONG))
 
 
 def _all_gone(pids: list[int], within: float) -> bool:
@@ -347,7 +333,7 @@ def test_sigkill_of_the_command_alone_leaves_no_worker_and_no_lock(tmp_path):
     proc.wait()
     assert workers and _all_gone(workers, within=10.0)
     run_sweep(load_sweep(sweep_file), out, workers=2)  # the directory is not locked by an orphan
-    assert sorted(r["point"] for r in pq.read_table(out / "results.parquet").to_pylist()) == list(range(40))
+    assert sorted(r["point"] for r in pq.read_table(out / "results.parquet").to_pylist()) == list(range(N_LONG))
 
 
 def test_a_killed_worker_is_a_one_line_error_that_keeps_the_stored_points(tmp_path):
@@ -360,7 +346,7 @@ def test_a_killed_worker_is_a_one_line_error_that_keeps_the_stored_points(tmp_pa
     assert "a worker process died (killed by SIGKILL" in err and "Traceback" not in err
     assert len([line for line in err.splitlines() if line.strip()]) == 1
     stored = _committed(out / "store.sqlite")
-    assert stored >= 2 and f"{stored} of 40 points are stored" in err
+    assert stored >= 2 and f"{stored} of {N_LONG} points are stored" in err
     assert _all_gone(workers, within=5.0)
 
 

@@ -46,7 +46,7 @@ class Store:
         different sweep, or its store is unreadable.
     """
 
-    def __init__(self, directory: "str | Path", fingerprint: str) -> None:
+    def __init__(self, directory: "str | Path", fingerprint: str, *, connect: bool = True) -> None:
         d = Path(directory).resolve()
         if d.exists() and not d.is_dir():
             raise DtclabInputError("--out", f"{d} is a file, not a directory")
@@ -54,6 +54,8 @@ class Store:
             raise DtclabInputError("--out", f"{d} exists and holds no dtclab sweep; choose another directory")
         d.mkdir(parents=True, exist_ok=True)
         self.directory = d
+        self.fingerprint = fingerprint
+        self.conn: "sqlite3.Connection | None" = None
         self._lock = open(d / ".lock", "a+")  # noqa: SIM115 - held for the store's lifetime
         try:
             fcntl.flock(self._lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
@@ -61,6 +63,13 @@ class Store:
             self._lock.close()
             raise DtclabInputError("--out", f"{d} is in use by another dtclab sweep; wait for it or "
                                    "choose another directory") from None
+        if connect:
+            self.connect()
+
+    def connect(self) -> None:
+        """Open the database (``Store(..., connect=False)`` holds only the directory's lock, so that
+        worker processes can be forked before any database connection exists)."""
+        d, fingerprint = self.directory, self.fingerprint
         self.path = d / "store.sqlite"
         try:
             self.conn = sqlite3.connect(self.path, timeout=60.0, isolation_level=None)
@@ -126,9 +135,8 @@ class Store:
         return {name: list(col) for name, col in zip(names, zip(*rows))} if rows else {name: [] for name in names}
 
     def close(self) -> None:
-        conn = getattr(self, "conn", None)
-        if conn is not None:
-            conn.close()
+        if self.conn is not None:
+            self.conn.close()
             self.conn = None
         if not self._lock.closed:
             self._lock.close()

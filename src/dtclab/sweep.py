@@ -170,14 +170,55 @@ def _stored_so_far(sink: _Committer) -> str:
     return f"{sink.count} of {sink.total} points are stored; run the same command again to compute the rest"
 
 
-def _run_local(sweep: Sweep, schedule: Schedule, workers: int, sink: _Committer, ready: Callable[[], None],
-               cleanup: contextlib.ExitStack) -> None:
-    """``workers`` worker processes compute the chunks while this process commits them;
-    ``workers = 0`` computes them here, one point at a time (no parallelism; for debugging).
+class _LocalWorkers:
+    """``n`` local worker processes, started at once (so that they get ready while this process
+    opens the store): forked copies of this process with the compiled kernels already loaded, or
+    fresh interpreters that load them (about a second each) when this process runs other threads,
+    where forking is unsafe (a lock held by another thread would stay locked in the child)."""
 
-    Once every chunk is in, ``cleanup`` ends the workers and waits for them.
-    """
-    if workers <= 0:
+    def __init__(self, sweep: Sweep, n: int) -> None:
+        parent = os.getpid()
+        before = set(mp.active_children())
+        if "fork" in mp.get_all_start_methods() and threading.active_count() == 1:
+            _warm_up(sweep.base)
+            # move every existing object to the permanent generation: the children's garbage
+            # collections then leave the inherited heap alone instead of writing to all of its pages
+            gc.freeze()
+            self.pool = cf.ProcessPoolExecutor(max_workers=n, mp_context=mp.get_context("fork"),
+                                               initializer=_die_with_parent, initargs=(parent,))
+        else:
+            self.pool = cf.ProcessPoolExecutor(max_workers=n, mp_context=mp.get_context("spawn"),
+                                               initializer=_spawned_worker, initargs=(parent, sweep.base))
+        for _ in range(n):  # the first submission starts every forked worker (spawned: one each)
+            self.pool.submit(int)
+        self.n = n
+        self.processes = [p for p in mp.active_children() if p not in before]
+        self._open = True
+
+    def close(self, failed: bool) -> None:
+        """End the workers and wait for them, so that no pool thread outlives the sweep (the next
+        sweep of this process could not fork); after an error or interrupt, at once (their
+        running chunks would be thrown away)."""
+        if not self._open:
+            return
+        self._open = False
+        if failed:
+            for proc in self.processes:
+                proc.terminate()
+        self.pool.shutdown(wait=True, cancel_futures=True)
+        gc.unfreeze()
+
+    def death(self) -> str:
+        """How the workers that died unexpectedly ended, e.g. ``killed by SIGKILL``."""
+        ends = {_exit_reason(p.exitcode) for p in self.processes if p.exitcode not in (None, 0, -signal.SIGTERM)}
+        return ", ".join(sorted(ends)) or "unknown cause"
+
+
+def _run_local(sweep: Sweep, workers: Optional[_LocalWorkers], schedule: Schedule, sink: _Committer,
+               ready: Callable[[], None]) -> None:
+    """The ``workers`` compute the chunks while this process commits them; without workers, they
+    are computed here, one point at a time (no parallelism; for debugging)."""
+    if workers is None:
         ready()
         while chunk := schedule.next_chunk():
             for item in chunk:
@@ -185,48 +226,15 @@ def _run_local(sweep: Sweep, schedule: Schedule, workers: int, sink: _Committer,
                 schedule.record(rows)
                 sink.add(rows)
         return
-    parent = os.getpid()
-    before = set(mp.active_children())
-    if "fork" in mp.get_all_start_methods() and threading.active_count() == 1:
-        # fork: the workers start at once with the compiled kernels already loaded. Only safe in a
-        # single-threaded process (a lock held by another thread would stay locked in the child).
-        _warm_up(sweep.base)
-        # move every existing object to the permanent generation: the children's garbage
-        # collections then leave the inherited heap alone instead of writing to all of its pages
-        gc.freeze()
-        pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("fork"),
-                                      initializer=_die_with_parent, initargs=(parent,))
-    else:  # fresh interpreters that load the kernels themselves (about a second each)
-        pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"),
-                                      initializer=_spawned_worker, initargs=(parent, sweep.base))
-    ours: list = []
-
-    def started() -> None:  # the first chunks are submitted: the workers exist
-        ours.extend(p for p in mp.active_children() if p not in before)
-        ready()
-
     try:
-        # submitting starts (forks) every worker; only then may other threads (progress bars) start
-        _drive(schedule, lambda chunk: pool.submit(compute_points, sweep.base, chunk),
+        _drive(schedule, lambda chunk: workers.pool.submit(compute_points, sweep.base, chunk),
                lambda fs: cf.wait(fs, timeout=COMMIT_EVERY_S, return_when=cf.FIRST_COMPLETED).done,
-               sink, started, [])
+               sink, ready, [])
     except BaseException as exc:
-        # an error or interrupt: end the workers now (their running chunks would be thrown away)
-        # and wait for the pool, so that nothing of it outlives the sweep
-        ours.extend(p for p in mp.active_children() if p not in before and p not in ours)
-        for proc in ours:
-            proc.terminate()
-        pool.shutdown(wait=True, cancel_futures=True)
+        workers.close(failed=True)
         if isinstance(exc, cf.BrokenExecutor):
-            dead = ", ".join(sorted({_exit_reason(p.exitcode) for p in ours if p.exitcode not in (None, 0, -15)}))
-            raise DtclabRunError(f"a worker process died ({dead or 'unknown cause'}); "
-                                 f"{_stored_so_far(sink)}") from None
+            raise DtclabRunError(f"a worker process died ({workers.death()}); {_stored_so_far(sink)}") from None
         raise
-    finally:
-        gc.unfreeze()
-    # every chunk is in: end the idle workers once the results are written, and wait for them (no
-    # pool thread may outlive the sweep: the next sweep of this process could not fork)
-    cleanup.callback(pool.shutdown)
 
 
 def _exit_reason(code: int) -> str:
@@ -294,35 +302,42 @@ def run_sweep(sweep: Sweep, out: "str | Path", workers: Optional[int] = None, sc
         client = _connect(scheduler) if scheduler else None
         if client is not None:
             cleanup.callback(client.close)
-        with Store(out, sweep.fingerprint) as store:
-            out = store.directory
-            done = store.done()
-            todo = [p for p in sweep.points if p.index not in done]
-            base_toml = tomli_w.dumps(sweep.base)
+        # the directory's checks and lock first; then the local workers start (forked before any
+        # database connection exists) and get ready while the store opens
+        store = cleanup.enter_context(Store(out, sweep.fingerprint, connect=False))
+        local = None
+        n = (os.cpu_count() or 1) if workers is None else workers
+        if client is None and n > 0:
+            local = _LocalWorkers(sweep, min(n, len(sweep.points)))  # no more processes than points
+            cleanup.push(lambda exc_type, exc, tb: local.close(failed=exc_type is not None))
+        store.connect()
+        out = store.directory
+        done = store.done()
+        todo = [p for p in sweep.points if p.index not in done]
+        base_toml = tomli_w.dumps(sweep.base)
 
-            def housekeeping() -> None:  # while the workers compute
-                for name, text in (("sweep.toml", sweep.to_toml()), ("base.toml", base_toml)):
-                    with atomic_file(out / name) as tmp:
-                        tmp.write_text(text, encoding="utf-8")
+        def housekeeping() -> None:  # while the workers compute
+            for name, text in (("sweep.toml", sweep.to_toml()), ("base.toml", base_toml)):
+                with atomic_file(out / name) as tmp:
+                    tmp.write_text(text, encoding="utf-8")
 
-            sink = _Committer(store, len(sweep.points) - len(todo), len(sweep.points), progress, housekeeping)
+        sink = _Committer(store, len(sweep.points) - len(todo), len(sweep.points), progress, housekeeping)
 
-            def ready() -> None:
-                if start is not None:
-                    start(sink.count, sink.total)
+        def ready() -> None:
+            if start is not None:
+                start(sink.count, sink.total)
 
-            try:
-                if not todo:
-                    ready()
-                elif client is not None:  # one chunk computing per worker thread
-                    n = sum(w.get("nthreads", 1) for w in client.scheduler_info().get("workers", {}).values())
-                    _run_dask(sweep, client, Schedule(todo, sweep.swept_keys, max(n, 1)), sink, ready)
-                else:  # no more worker processes than points
-                    n = min((os.cpu_count() or 1) if workers is None else workers, len(todo))
-                    _run_local(sweep, Schedule(todo, sweep.swept_keys, n), n, sink, ready, cleanup)
-            finally:
-                sink.flush()  # an error, Ctrl-C or SIGTERM keeps what was computed
-            return write_results(sweep, store, out, base_toml)
+        try:
+            if not todo:
+                ready()
+            elif client is not None:  # one chunk computing per worker thread
+                n = sum(w.get("nthreads", 1) for w in client.scheduler_info().get("workers", {}).values())
+                _run_dask(sweep, client, Schedule(todo, sweep.swept_keys, max(n, 1)), sink, ready)
+            else:
+                _run_local(sweep, local, Schedule(todo, sweep.swept_keys, local.n if local else 1), sink, ready)
+        finally:
+            sink.flush()  # an error, Ctrl-C or SIGTERM keeps what was computed
+        return write_results(sweep, store, out, base_toml)
 
 
 def _column(values: list) -> Any:
