@@ -350,8 +350,8 @@ def test_a_killed_worker_is_a_one_line_error_that_keeps_the_stored_points(tmp_pa
     assert _all_gone(workers, within=5.0)
 
 
-def test_a_failed_write_keeps_the_old_file_and_leaves_no_partial(tmp_path):
-    from dtclab.outdir import atomic_file
+def test_a_failed_write_keeps_the_old_file_and_leaves_no_partial_and_results_are_not_private(tmp_path):
+    from dtclab.outdir import atomic_directory, atomic_file
 
     target = tmp_path / "results.parquet"
     target.write_text("old")
@@ -363,3 +363,26 @@ def test_a_failed_write_keeps_the_old_file_and_leaves_no_partial(tmp_path):
     with atomic_file(target) as tmp:
         tmp.write_text("new")
     assert target.read_text() == "new" and sorted(p.name for p in tmp_path.iterdir()) == ["results.parquet"]
+    plain = tmp_path / "plain"
+    plain.write_text("x")  # the permissions any other file written here gets (umask applied)
+    assert target.stat().st_mode == plain.stat().st_mode
+    with atomic_directory(tmp_path / "run") as stage:
+        (stage / "metrics.json").write_text("{}")
+    (tmp_path / "plain-dir").mkdir()
+    assert (tmp_path / "run").stat().st_mode == (tmp_path / "plain-dir").stat().st_mode
+
+
+def test_no_workers_start_when_nothing_is_left_or_the_store_is_another_sweeps(tmp_path, monkeypatch):
+    import dtclab.sweep as sweep_module
+
+    sw = load_sweep(_doc())
+    run_sweep(sw, tmp_path / "s", workers=2)
+
+    def no_start(self):
+        raise AssertionError("workers started")
+
+    monkeypatch.setattr(sweep_module._LocalWorkers, "start", no_start)
+    run_sweep(sw, tmp_path / "s", workers=2)  # resumed with every point stored
+    other = load_sweep({**_doc(), "base": {**BASE, "inverter": {"vdc": 500.0}}})
+    with pytest.raises(DtclabInputError, match="different sweep"):
+        run_sweep(other, tmp_path / "s", workers=2)

@@ -150,8 +150,11 @@ def sweep(
         fail(exc)
     except KeyboardInterrupt:
         bar.stop()
-        _err.print(f"interrupted: {state['done']} of {state['total']} points are stored in {out}; run the "
-                   "same command again to compute the rest", soft_wrap=True)
+        if "task" in state:
+            _err.print(f"interrupted: {state['done']} of {state['total']} points are stored in {out}; run the "
+                       "same command again to compute the rest", soft_wrap=True)
+        else:
+            _err.print("interrupted before computing began; run the same command again", soft_wrap=True)
         raise typer.Exit(code=130) from None
     finally:
         bar.stop()

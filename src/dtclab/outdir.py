@@ -11,10 +11,10 @@ import contextlib
 import json
 import math
 import os
+import secrets
 import shutil
-import tempfile
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any, Callable, Iterator
 
 from .errors import DtclabInputError
 
@@ -38,6 +38,19 @@ def mark(directory: Path, kind: str) -> None:
     (directory / MARKER).write_text(json.dumps({"kind": kind}) + "\n", encoding="utf-8")
 
 
+def _fresh_sibling(target: Path, create: Callable[[Path], None]) -> Path:
+    """A new hidden ``.partial`` sibling of ``target``, made by ``create`` (which fails with
+    ``FileExistsError`` on a taken name) with the permissions the umask gives any new file or
+    directory (``tempfile``'s would be private, 0600 / 0700, and the result would keep them)."""
+    while True:
+        path = target.with_name(f".{target.name}.{secrets.token_hex(6)}.partial")
+        try:
+            create(path)
+            return path
+        except FileExistsError:
+            continue
+
+
 @contextlib.contextmanager
 def atomic_directory(target: "str | Path", kind: str = "result") -> Iterator[Path]:
     """Yield a staging directory that replaces ``target`` when the block succeeds.
@@ -50,7 +63,7 @@ def atomic_directory(target: "str | Path", kind: str = "result") -> Iterator[Pat
     target = Path(target).resolve()
     check_replaceable(target)
     target.parent.mkdir(parents=True, exist_ok=True)
-    stage = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".partial", dir=target.parent))
+    stage = _fresh_sibling(target, os.mkdir)
     try:
         yield stage
         mark(stage, kind)
@@ -72,14 +85,12 @@ def atomic_directory(target: "str | Path", kind: str = "result") -> Iterator[Pat
 def atomic_file(target: "str | Path") -> Iterator[Path]:
     """Yield a temporary path next to ``target`` that replaces it when the block succeeds (and is
     removed when it fails): readers see the old file or the whole new one, never a part."""
-    target = Path(target)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".partial", dir=target.parent)
-    os.close(fd)
+    tmp = _fresh_sibling(Path(target), lambda p: os.close(os.open(p, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)))
     try:
-        yield Path(tmp)
+        yield tmp
         os.replace(tmp, target)
     except BaseException:
-        Path(tmp).unlink(missing_ok=True)
+        tmp.unlink(missing_ok=True)
         raise
 
 

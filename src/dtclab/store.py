@@ -12,8 +12,8 @@ second sweep running into the same directory at the same time (an exclusive lock
 
 from __future__ import annotations
 
+import contextlib
 import fcntl
-import os
 import sqlite3
 from pathlib import Path
 from typing import Iterable
@@ -142,8 +142,20 @@ class Store:
             self._lock.close()
 
 
+def peek(directory: "str | Path") -> tuple["str | None", set[int]]:
+    """The fingerprint of the sweep stored in ``directory`` and the indices of its committed
+    points (read-only, no lock; ``(None, set())`` where there is no store or it cannot be read)."""
+    path = Path(directory).resolve() / "store.sqlite"
+    if not path.is_file():
+        return None, set()
+    try:
+        with contextlib.closing(sqlite3.connect(f"{path.as_uri()}?mode=ro", uri=True, timeout=5.0)) as conn:
+            meta = dict(conn.execute("SELECT key, value FROM meta"))
+            return meta.get("fingerprint"), {row[0] for row in conn.execute("SELECT idx FROM points")}
+    except sqlite3.DatabaseError:
+        return None, set()
+
+
 def count_points(directory: "str | Path") -> int:
     """Committed points of the sweep store in ``directory`` (read-only, no lock)."""
-    uri = f"file:{os.path.join(directory, 'store.sqlite')}?mode=ro"
-    with sqlite3.connect(uri, uri=True, timeout=5.0) as conn:
-        return conn.execute("SELECT COUNT(*) FROM points").fetchone()[0]
+    return len(peek(directory)[1])

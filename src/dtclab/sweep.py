@@ -40,7 +40,7 @@ from .metrics import METRIC_KEYS
 from .outdir import atomic_file, json_ready
 from .schedule import Schedule
 from .simulation import simulate
-from .store import Store
+from .store import Store, peek
 from .sweepspec import Sweep, point_scenario
 
 #: Finished points are committed at least this often [s] (each commit is one transaction).
@@ -81,8 +81,10 @@ def _die_with_parent(parent: int) -> None:
 
     SIGTERM gets its default action back first: a worker forked from a process that turns
     SIGTERM into an exception (the command line does, to commit before it stops) would catch it
-    inside a task, report it to a parent that is gone and wait for work forever."""
+    inside a task, report it to a parent that is gone and wait for work forever. The stop signals
+    the parent held back while starting the workers are let through again."""
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, _STOP_SIGNALS)
     try:
         ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG (Linux)
     except (AttributeError, OSError):
@@ -170,47 +172,75 @@ def _stored_so_far(sink: _Committer) -> str:
     return f"{sink.count} of {sink.total} points are stored; run the same command again to compute the rest"
 
 
+#: The signals that stop a sweep (the command line turns SIGTERM into an interrupt, like Ctrl-C).
+_STOP_SIGNALS = {signal.SIGINT, signal.SIGTERM}
+
+
 class _LocalWorkers:
-    """``n`` local worker processes, started at once (so that they get ready while this process
-    opens the store): forked copies of this process with the compiled kernels already loaded, or
-    fresh interpreters that load them (about a second each) when this process runs other threads,
-    where forking is unsafe (a lock held by another thread would stay locked in the child)."""
+    """``n`` local worker processes: forked copies of this process with the compiled kernels
+    already loaded, or fresh interpreters that load them (about a second each) when this process
+    runs other threads, where forking is unsafe (a lock held by another thread would stay locked
+    in the child). Register :meth:`close` for cleanup first, then :meth:`start`."""
 
     def __init__(self, sweep: Sweep, n: int) -> None:
+        self.sweep, self.n = sweep, n
+        self.pool: Optional[cf.ProcessPoolExecutor] = None
+        self.processes: list = []
+        self._before = set(mp.active_children())
+        self._frozen = False
+
+    def start(self) -> None:
+        """Start the workers at once (they get ready while this process opens the store). A stop
+        signal arriving meanwhile is held back until the pool is whole (raised during a fork, it
+        would be lost in an after-fork hook, or leave workers that nothing ends)."""
         parent = os.getpid()
-        before = set(mp.active_children())
-        if "fork" in mp.get_all_start_methods() and threading.active_count() == 1:
-            _warm_up(sweep.base)
-            # move every existing object to the permanent generation: the children's garbage
-            # collections then leave the inherited heap alone instead of writing to all of its pages
-            gc.freeze()
-            self.pool = cf.ProcessPoolExecutor(max_workers=n, mp_context=mp.get_context("fork"),
-                                               initializer=_die_with_parent, initargs=(parent,))
-        else:
-            self.pool = cf.ProcessPoolExecutor(max_workers=n, mp_context=mp.get_context("spawn"),
-                                               initializer=_spawned_worker, initargs=(parent, sweep.base))
-        for _ in range(n):  # the first submission starts every forked worker (spawned: one each)
-            self.pool.submit(int)
-        self.n = n
-        self.processes = [p for p in mp.active_children() if p not in before]
-        self._open = True
+        fork = "fork" in mp.get_all_start_methods() and threading.active_count() == 1
+        if fork:
+            _warm_up(self.sweep.base)
+        mask = signal.pthread_sigmask(signal.SIG_BLOCK, _STOP_SIGNALS)
+        try:
+            if fork:
+                # move every existing object to the permanent generation: the children's garbage
+                # collections then leave the inherited heap alone instead of writing to its pages
+                gc.freeze()
+                self._frozen = True
+                self.pool = cf.ProcessPoolExecutor(max_workers=self.n, mp_context=mp.get_context("fork"),
+                                                   initializer=_die_with_parent, initargs=(parent,))
+            else:
+                self.pool = cf.ProcessPoolExecutor(max_workers=self.n, mp_context=mp.get_context("spawn"),
+                                                   initializer=_spawned_worker, initargs=(parent, self.sweep.base))
+            for _ in range(self.n):  # the first submission starts every forked worker (spawned: one each)
+                self.pool.submit(int)
+        finally:
+            self.processes = self._children()
+            signal.pthread_sigmask(signal.SIG_SETMASK, mask)
+
+    def _children(self) -> list:
+        return [p for p in mp.active_children() if p not in self._before]
 
     def close(self, failed: bool) -> None:
         """End the workers and wait for them, so that no pool thread outlives the sweep (the next
         sweep of this process could not fork); after an error or interrupt, at once (their
-        running chunks would be thrown away)."""
-        if not self._open:
-            return
-        self._open = False
-        if failed:
-            for proc in self.processes:
-                proc.terminate()
-        self.pool.shutdown(wait=True, cancel_futures=True)
-        gc.unfreeze()
+        running chunks would be thrown away). Safe on a pool that is only partly started."""
+        try:
+            if failed:
+                for proc in self.processes or self._children():
+                    proc.terminate()
+            if self.pool is not None:
+                pool, self.pool = self.pool, None
+                try:
+                    pool.shutdown(wait=True, cancel_futures=True)
+                except RuntimeError:  # a pool whose start failed half-way has no thread to wait for
+                    pool.shutdown(wait=False, cancel_futures=True)
+        finally:
+            if self._frozen:
+                self._frozen = False
+                gc.unfreeze()
 
     def death(self) -> str:
-        """How the workers that died unexpectedly ended, e.g. ``killed by SIGKILL``."""
-        ends = {_exit_reason(p.exitcode) for p in self.processes if p.exitcode not in (None, 0, -signal.SIGTERM)}
+        """How the workers that died unexpectedly ended, e.g. ``killed by SIGKILL`` (ask before
+        :meth:`close` terminates the others)."""
+        ends = {_exit_reason(p.exitcode) for p in self.processes if p.exitcode not in (None, 0)}
         return ", ".join(sorted(ends)) or "unknown cause"
 
 
@@ -231,9 +261,10 @@ def _run_local(sweep: Sweep, workers: Optional[_LocalWorkers], schedule: Schedul
                lambda fs: cf.wait(fs, timeout=COMMIT_EVERY_S, return_when=cf.FIRST_COMPLETED).done,
                sink, ready, [])
     except BaseException as exc:
+        death = workers.death() if isinstance(exc, cf.BrokenExecutor) else None
         workers.close(failed=True)
-        if isinstance(exc, cf.BrokenExecutor):
-            raise DtclabRunError(f"a worker process died ({workers.death()}); {_stored_so_far(sink)}") from None
+        if death is not None:
+            raise DtclabRunError(f"a worker process died ({death}); {_stored_so_far(sink)}") from None
         raise
 
 
@@ -308,8 +339,14 @@ def run_sweep(sweep: Sweep, out: "str | Path", workers: Optional[int] = None, sc
         local = None
         n = (os.cpu_count() or 1) if workers is None else workers
         if client is None and n > 0:
-            local = _LocalWorkers(sweep, min(n, len(sweep.points)))  # no more processes than points
-            cleanup.push(lambda exc_type, exc, tb: local.close(failed=exc_type is not None))
+            # a quick look: no more processes than points to compute (none for another sweep's store,
+            # which connect() refuses)
+            fingerprint, stored = peek(store.directory)
+            n = 0 if fingerprint not in (None, sweep.fingerprint) else min(n, sum(p.index not in stored for p in sweep.points))
+            if n > 0:
+                local = _LocalWorkers(sweep, n)
+                cleanup.push(lambda exc_type, exc, tb: local.close(failed=exc_type is not None))
+                local.start()
         store.connect()
         out = store.directory
         done = store.done()
