@@ -1,8 +1,9 @@
 """Sweep scaling (issue #5): a 200-point sweep of 0.2 s runs on 1 and on 2 local workers.
 
-Each repetition runs the sweep with 1 worker and then with 2 (fresh output directories; the store,
-the worker start-up, the commits and the parquet output are all inside the timing; the kernels
-are loaded once before). Prints every repetition, then two speed-ups 1 -> 2 workers:
+Each repetition runs the sweep with 1 worker and with 2, the order alternating between
+repetitions (fresh output directories; the store, the worker start-up, the commits and the
+parquet output are all inside the timing; the kernels are loaded once before). Prints every
+repetition, then two speed-ups 1 -> 2 workers:
 
 - from the best time of each (as ``timeit`` reports: interference from other processes and from
   the host only ever adds time, so the minimum is the closest to what the code itself costs);
@@ -65,7 +66,7 @@ def main() -> None:
     bare: dict[int, list[float]] = {1: [], 2: []}
     with tempfile.TemporaryDirectory() as tmp:
         for rep in range(args.repeat):
-            for workers in (1, 2):
+            for workers in ((1, 2) if rep % 2 == 0 else (2, 1)):  # alternate which runs first
                 t0 = time.perf_counter()
                 run_sweep(sweep, Path(tmp) / f"r{rep}-w{workers}", workers=workers)
                 times[workers].append(time.perf_counter() - t0)
