@@ -350,6 +350,22 @@ def test_a_killed_worker_is_a_one_line_error_that_keeps_the_stored_points(tmp_pa
     assert _all_gone(workers, within=5.0)
 
 
+def test_a_dead_workers_cause_is_its_own_signal_not_the_sigterm_the_pool_sends_the_others():
+    from types import SimpleNamespace
+
+    from dtclab.sweep import _LocalWorkers
+
+    def death(*codes):
+        workers = _LocalWorkers.__new__(_LocalWorkers)
+        workers.processes = [SimpleNamespace(exitcode=c) for c in codes]
+        return workers.death()
+
+    assert death(-signal.SIGKILL, -signal.SIGTERM, -signal.SIGTERM) == "killed by SIGKILL, out of memory?"
+    assert death(-signal.SIGTERM, 0) == "killed by SIGTERM"  # a worker someone else terminated
+    assert death(3, -signal.SIGTERM) == "exit code 3"
+    assert death(0, None) == "unknown cause"
+
+
 def test_a_failed_write_keeps_the_old_file_and_leaves_no_partial_and_results_are_not_private(tmp_path):
     from dtclab.outdir import atomic_directory, atomic_file
 

@@ -238,10 +238,13 @@ class _LocalWorkers:
                 gc.unfreeze()
 
     def death(self) -> str:
-        """How the workers that died unexpectedly ended, e.g. ``killed by SIGKILL`` (ask before
-        :meth:`close` terminates the others)."""
-        ends = {_exit_reason(p.exitcode) for p in self.processes if p.exitcode not in (None, 0)}
-        return ", ".join(sorted(ends)) or "unknown cause"
+        """How the workers that died unexpectedly ended, e.g. ``killed by SIGKILL``; ask after
+        :meth:`close`, when every worker has been waited for. (Asked earlier, it races with the
+        pool's own thread, which reaps the dead worker, so its exit status can be missed; and the
+        pool ends the other workers with SIGTERM, so SIGTERM is the cause only when alone.)"""
+        codes = {p.exitcode for p in self.processes} - {None, 0}
+        causes = codes - {-signal.SIGTERM} or codes
+        return ", ".join(sorted(_exit_reason(c) for c in causes)) or "unknown cause"
 
 
 def _run_local(sweep: Sweep, workers: Optional[_LocalWorkers], schedule: Schedule, sink: _Committer,
@@ -261,10 +264,9 @@ def _run_local(sweep: Sweep, workers: Optional[_LocalWorkers], schedule: Schedul
                lambda fs: cf.wait(fs, timeout=COMMIT_EVERY_S, return_when=cf.FIRST_COMPLETED).done,
                sink, ready, [])
     except BaseException as exc:
-        death = workers.death() if isinstance(exc, cf.BrokenExecutor) else None
         workers.close(failed=True)
-        if death is not None:
-            raise DtclabRunError(f"a worker process died ({death}); {_stored_so_far(sink)}") from None
+        if isinstance(exc, cf.BrokenExecutor):
+            raise DtclabRunError(f"a worker process died ({workers.death()}); {_stored_so_far(sink)}") from None
         raise
 
 
