@@ -141,3 +141,23 @@ def test_simulated_metrics_match_brute_force_integration(kind, delay):
         # trapezoid at 0.1 µs against Gauss–Legendre on the exact segments; the current ripple also
         # depends on ω₁, fitted here to every 0.1 µs point and there to one node per segment
         assert res.metrics[key] == pytest.approx(value, rel=1e-4 if key == "current_ripple_rms" else 1e-5), key
+
+
+def test_commutations_and_reference_at_nodes_count_as_defined():
+    """Leg commutations in a half-open window (bits that differ between consecutive switching
+    states) and the piecewise-constant reference at node times, against direct definitions."""
+    from dtclab.metrics import reference_at, window_commutations
+    from dtclab.records import SEGMENT_DTYPE
+
+    rng = np.random.default_rng(7)
+    seg = np.zeros(400, SEGMENT_DTYPE)
+    seg["t"] = np.cumsum(rng.uniform(1e-6, 1e-4, seg.size))
+    seg["state"] = rng.integers(0, 8, seg.size)
+    t_a, t_b = seg["t"][37], seg["t"][300]  # boundaries exactly at segment starts: [t_a, t_b)
+    expected = sum(bin(int(seg["state"][i]) ^ int(seg["state"][i - 1])).count("1")
+                   for i in range(1, seg.size) if t_a <= seg["t"][i] < t_b)
+    assert window_commutations(seg, t_a, t_b) == expected > 0
+
+    ref_times, ref_values = np.array([0.0, 0.01, 0.02]), np.array([5.0, -3.0, 7.0])
+    t = np.array([0.0, 0.005, 0.01 - 1e-12, 0.01, 0.015, 0.02, 0.5])
+    assert list(reference_at(ref_times, ref_values, t)) == [5.0, 5.0, 5.0, -3.0, -3.0, 7.0, 7.0]

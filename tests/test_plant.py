@@ -189,3 +189,24 @@ def test_transition_exact_with_coincident_eigenvalues():
     for dt in (1e-5, 1e-3, 0.05):
         p = np.array(transition(m, omega_e, dt)).reshape(2, 2)
         assert np.allclose(p, expm(A * dt), rtol=1e-12, atol=1e-14)
+
+
+@pytest.mark.parametrize("preset", dtclab.preset_names())
+def test_transition_matches_expm_on_both_sides_of_its_series_switch(preset):
+    """Φ = e^{A dt} against scipy's expm, for intervals from 0 to 1 s and across the |d·dt| = 0.05
+    switch between the series and the two-exponential evaluation, forwards and backwards."""
+    from scipy.linalg import expm
+
+    from dtclab.propagation import modes, transition, transition_from
+
+    m = dtclab.machine_preset(preset).model()
+    for omega_e in (-2000.0, -314.0, 0.0, 50.0, 314.0, 3000.0):
+        A = np.array([[m.a11, m.a12], [m.a21, m.a22 + 1j * omega_e]])
+        d = abs(modes(m, omega_e)[2])
+        switch = 0.05 / d
+        for dt in (0.0, 1e-9, 1e-6, 37e-6, 133e-6, switch * (1 - 1e-9), switch * (1 + 1e-9), 2e-3, 0.1, 1.0):
+            ref = expm(A * dt)
+            p = np.array(transition(m, omega_e, dt)).reshape(2, 2)
+            # (over a second, e^{λt} carries the rounding of λt ~ 1e3: relative 1e-13)
+            assert np.abs(p - ref).max() <= 1e-12 * np.abs(ref).max(), (omega_e, dt)
+            assert np.array_equal(p, np.array(transition_from(m, modes(m, omega_e), dt)).reshape(2, 2))

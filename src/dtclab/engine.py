@@ -19,12 +19,12 @@ import numba
 from .control.dispatch import controller_step
 from .inverter import resolve_state, state_voltage
 from .mechanics import advance_coupled
-from .propagation import equilibrium_gain, step, stator_current, transition
+from .propagation import equilibrium_gain, modes, stator_current, step, transition_from
 from .sensing import measure_current
 
 
 @numba.njit(cache=True, inline="always")
-def _advance(m, mech, p, seg, t0: float, h: float, state: int, vdc: float, ts: float, phi_ts, gain) -> None:
+def _advance(m, mech, p, seg, t0: float, h: float, state: int, vdc: float, ts: float, phi_ts, gain, md) -> None:
     """Propagate the plant state ``p`` over [t0, t0 + h) under ``state`` and record the segment."""
     u = state_voltage(state, vdc)
     psi_s = p.psi_s
@@ -37,7 +37,7 @@ def _advance(m, mech, p, seg, t0: float, h: float, state: int, vdc: float, ts: f
         new_s, new_r = step(psi_s, psi_r, u, phi_ts, gain)
     else:
         omega_e = mech.pp * p.omega_m
-        new_s, new_r = step(psi_s, psi_r, u, transition(m, omega_e, h), gain)
+        new_s, new_r = step(psi_s, psi_r, u, transition_from(m, md, h), gain)
     r = seg[p.n_segments]
     r.t = t0
     r.dt = h
@@ -63,7 +63,7 @@ def take_sample(m, sens, p, smp, j: int) -> None:
 
 @numba.njit(cache=True, inline="always")
 def execute_period(k: int, m, mech, sens, vdc: float, ts: float, delay: int, smp, plan, p, seg,
-                   phi_ts, gain) -> None:
+                   phi_ts, gain, md) -> None:
     """Apply ``plan`` over ``[t_k, t_{k+1})``, taking the scheduled samples when ``delay = 1``.
 
     Parameters
@@ -79,8 +79,9 @@ def execute_period(k: int, m, mech, sens, vdc: float, ts: float, delay: int, smp
         Samples (written), the plan of period k, the plant state (advanced).
     seg : ndarray (SEGMENT_DTYPE)
         Segment recording, appended to.
-    phi_ts, gain : tuples
-        Transition matrix for a full period and equilibrium gain at constant speed.
+    phi_ts, gain, md : tuples
+        Transition matrix for a full period, equilibrium gain and :func:`~dtclab.propagation.modes`
+        at constant speed (:func:`speed_cache`).
     """
     t_k = k * ts
     ns = smp.n
@@ -97,20 +98,22 @@ def execute_period(k: int, m, mech, sens, vdc: float, ts: float, delay: int, smp
         p.switch_state = state
         while j < ns and smp.t[j] < t_end:
             if smp.t[j] > t_in:
-                _advance(m, mech, p, seg, t_k + t_in, smp.t[j] - t_in, state, vdc, ts, phi_ts, gain)
+                _advance(m, mech, p, seg, t_k + t_in, smp.t[j] - t_in, state, vdc, ts, phi_ts, gain, md)
                 t_in = smp.t[j]
             take_sample(m, sens, p, smp, j)
             j += 1
         if t_end > t_in:
-            _advance(m, mech, p, seg, t_k + t_in, t_end - t_in, state, vdc, ts, phi_ts, gain)
+            _advance(m, mech, p, seg, t_k + t_in, t_end - t_in, state, vdc, ts, phi_ts, gain, md)
             t_in = t_end
 
 
 @numba.njit(cache=True)
 def speed_cache(m, mech, omega_m: float, ts: float):
-    """Transition matrix for one full period and equilibrium gain at a constant speed."""
+    """Transition matrix for one full period, equilibrium gain and the modes of ``e^{At}``
+    (:func:`~dtclab.propagation.modes`) at a constant speed."""
     omega_e = mech.pp * omega_m
-    return transition(m, omega_e, ts), equilibrium_gain(m, omega_e)
+    md = modes(m, omega_e)
+    return transition_from(m, md, ts), equilibrium_gain(m, omega_e), md
 
 
 @numba.njit(cache=True)
@@ -124,7 +127,7 @@ def run_builtin(k_start: int, k_end: int, m, mech, sens, vdc: float, ts: float, 
     p = pst[0]
     cs = cstate[0]
     smp = samples[0]
-    phi_ts, gain = speed_cache(m, mech, p.omega_m, ts)
+    phi_ts, gain, md = speed_cache(m, mech, p.omega_m, ts)
     i_ref = 0
     for k in range(k_start, k_end):
         while i_ref + 1 < ref_times.shape[0] and ref_times[i_ref + 1] <= k * ts:
@@ -135,7 +138,7 @@ def run_builtin(k_start: int, k_end: int, m, mech, sens, vdc: float, ts: float, 
             for j in range(smp.n):
                 take_sample(m, sens, p, smp, j)
             controller_step(cp, cs, k, t_ref, smp, vdc, smp.omega_m, prev, plans[k], plans[k], log[k])
-        execute_period(k, m, mech, sens, vdc, ts, delay, smp, plans[k], p, seg, phi_ts, gain)
+        execute_period(k, m, mech, sens, vdc, ts, delay, smp, plans[k], p, seg, phi_ts, gain, md)
         if delay == 1:
             controller_step(cp, cs, k, t_ref, smp, vdc, smp.omega_m, prev, plans[k], plans[k + 1], log[k])
 
@@ -149,6 +152,6 @@ def take_samples_at(m, sens, pst, samples) -> None:
 
 @numba.njit(cache=True)
 def execute_period_at(k: int, m, mech, sens, vdc: float, ts: float, delay: int, samples, plans, pst, seg,
-                      phi_ts, gain) -> None:
+                      phi_ts, gain, md) -> None:
     """:func:`execute_period` on whole arrays (for the Python loop of user controllers)."""
-    execute_period(k, m, mech, sens, vdc, ts, delay, samples[0], plans[k], pst[0], seg, phi_ts, gain)
+    execute_period(k, m, mech, sens, vdc, ts, delay, samples[0], plans[k], pst[0], seg, phi_ts, gain, md)

@@ -21,7 +21,7 @@ import numba
 import numpy as np
 
 from .inverter import vector_voltage
-from .propagation import propagate
+from .propagation import equilibrium_gain, modes, step, transition_from
 
 
 @numba.njit(cache=True)
@@ -146,12 +146,14 @@ def model_advance(mh, omega_e: float, psi_s: complex, psi_r: complex, plan, offs
     Uses the exact propagator with the controller's own parameters ``mh`` and the measured speed.
     Returns the predicted ``(ψ_s, ψ_r)`` [Wb].
     """
+    md = modes(mh, omega_e)
+    gain = equilibrium_gain(mh, omega_e)
     start = 0.0
     for j in range(plan.n):
         end = start + plan.dur[j]
         w = end - (offset if offset > start else start)
         if w > 0.0:
-            psi_s, psi_r = propagate(mh, omega_e, psi_s, psi_r, vector_voltage(plan.vec[j], vdc), w)
+            psi_s, psi_r = step(psi_s, psi_r, vector_voltage(plan.vec[j], vdc), transition_from(mh, md, w), gain)
         start = end
     return psi_s, psi_r
 

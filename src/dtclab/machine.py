@@ -137,7 +137,14 @@ class MachineParams:
         return replace(self, **changes)
 
     def model(self) -> ElectricalModel:
-        """Coefficients of the state-space model (see the module docstring)."""
+        """Coefficients of the state-space model (see the module docstring); computed once."""
+        model = self.__dict__.get("_model")
+        if model is None:
+            model = self._coefficients()
+            object.__setattr__(self, "_model", model)  # a cache, not a field: eq, hash, asdict ignore it
+        return model
+
+    def _coefficients(self) -> ElectricalModel:
         s = self.sigma
         return ElectricalModel(
             a11=-self.Rs / (s * self.Ls),
@@ -184,10 +191,16 @@ def machine_preset(name: str) -> MachineParams:
         One of :func:`preset_names`: ``kaboli2008``, ``shyu2010-0.37kW``, ``shyu2010-4kW``.
     """
     table = _preset_table()
-    if name not in table:
+    if not isinstance(name, str) or name not in table:
         raise DtclabInputError("machine.preset", f"unknown preset {name!r}; allowed: {', '.join(sorted(table))}")
+    return _preset(name)
+
+
+@cache
+def _preset(name: str) -> MachineParams:
+    """The preset's parameters, built once (they are immutable)."""
     keys = {f.name for f in fields(MachineParams)}
-    values = {k: v for k, v in table[name].items() if k in keys}
+    values = {k: v for k, v in _preset_table()[name].items() if k in keys}
     return MachineParams(name=name, **values)
 
 

@@ -192,12 +192,27 @@ def metrics_from_samples(t: np.ndarray, w: np.ndarray, torque: np.ndarray, torqu
     }
 
 
-def window_commutations(states: np.ndarray, starts: np.ndarray, t_a: float, t_b: float) -> int:
-    """Leg commutations at segment boundaries ``t_a <= t < t_b`` (the window is half-open like a period)."""
-    if states.size < 2:
-        return 0
-    inside = (starts[1:] >= t_a) & (starts[1:] < t_b)
-    return int(_POPCOUNT[np.bitwise_xor(states[1:], states[:-1])[inside]].sum())
+@numba.njit(cache=True)
+def window_commutations(seg, t_a: float, t_b: float) -> int:
+    """Leg commutations at segment boundaries ``t_a <= t < t_b`` (the window is half-open like a
+    period): the bits that differ between consecutive switching states."""
+    n = 0
+    for i in range(1, seg.shape[0]):
+        if t_a <= seg[i].t < t_b:
+            n += _POPCOUNT[seg[i].state ^ seg[i - 1].state]
+    return n
+
+
+@numba.njit(cache=True)
+def reference_at(ref_times, ref_values, t):
+    """The piecewise-constant reference (``ref_values[i]`` from ``ref_times[i]``) at sorted ``t``."""
+    out = np.empty(t.shape[0])
+    i = 0
+    for q in range(t.shape[0]):
+        while i + 1 < ref_times.shape[0] and ref_times[i + 1] <= t[q]:
+            i += 1
+        out[q] = ref_values[i]
+    return out
 
 
 def compute_metrics(m, seg: np.ndarray, t_a: float, t_b: float, flux_ref: float, ref_times: np.ndarray,
@@ -218,7 +233,7 @@ def compute_metrics(m, seg: np.ndarray, t_a: float, t_b: float, flux_ref: float,
         Piecewise-constant torque reference: value ``ref_values[i]`` from ``ref_times[i]`` [s, N·m].
     """
     t, w, psi_s, flux, torque, i_s = gauss_nodes(m, seg, t_a, t_b, GAUSS_X, GAUSS_W)
-    t_ref = ref_values[np.maximum(np.searchsorted(ref_times, t, side="right") - 1, 0)]
-    comm = window_commutations(seg["state"], seg["t"], t_a, t_b)
+    t_ref = reference_at(ref_times, ref_values, t)
+    comm = window_commutations(seg, t_a, t_b)
     # one phase sample per sub-interval (they are at most about 0.25 rad of rotation long)
     return metrics_from_samples(t, w, torque, t_ref, i_s, psi_s, flux_ref, comm, t_b - t_a, GAUSS_X.size, flux)

@@ -12,7 +12,7 @@ and its solution is exact in closed form (DESIGN.md §2)::
 The 2×2 complex exponential is evaluated with Cayley–Hamilton, which stays exact when the two
 eigenvalues coincide (no eigenvector basis needed)::
 
-    e^{At} = e^{μt} [cosh(d t) I + t·sinhc(d t) (A − μ I)],
+    e^{At} = e^{μt} [cosh(d t) I + t·sinh(d t)/(d t) · (A − μ I)],
     μ = (a11 + a22 + j ω_e)/2,   d² = ((a11 − a22 − j ω_e)/2)² + a12 a21
 
 All kernels are numba-compiled (``cache=True``) and take the model as an
@@ -26,16 +26,60 @@ import cmath
 import numba
 import numpy as np
 
-_SERIES_LIMIT = 1e-4  # |z| below which sinh(z)/z uses its Taylor series
+_SERIES_LIMIT = 0.05  # |z| below which cosh(z) and sinh(z)/z use their Taylor series (next term < 1e-20)
 
 
 @numba.njit(cache=True)
-def sinhc(z: complex) -> complex:
-    """sinh(z)/z, exact to rounding also for z -> 0."""
-    if abs(z) < _SERIES_LIMIT:
+def modes(m, omega_e: float):
+    """The constants of ``e^{At}`` at one speed: ``(μ, δ, d)`` with ``μ = (a11 + a22 + jω_e)/2``,
+    ``δ = (a11 − a22 − jω_e)/2`` and ``d² = δ² + a12 a21`` (the eigenvalues are ``μ ± d``).
+
+    Parameters
+    ----------
+    m : ElectricalModel
+    omega_e : float
+        Electrical rotor speed [rad/s].
+    """
+    a22 = m.a22 + 1j * omega_e
+    delta = 0.5 * (m.a11 - a22)
+    return 0.5 * (m.a11 + a22), delta, cmath.sqrt(delta * delta + m.a12 * m.a21)
+
+
+@numba.njit(cache=True)
+def transition_from(m, md, dt: float):
+    """Transition matrix Φ = e^{A dt} as its four entries (p11, p12, p21, p22), from the speed's
+    :func:`modes` ``md`` (callers that evaluate many intervals at one speed compute them once).
+
+    ``Φ = ch·I + sh·(A − μI)`` with ``ch = e^{μdt} cosh z``, ``sh = e^{μdt} dt sinh(z)/z``,
+    ``z = d·dt``. With ``|z| < 0.05`` they are evaluated with one complex exponential and the
+    series of ``cosh z`` and ``sinh(z)/z`` (exact as the eigenvalues coincide); otherwise from
+    the two eigenvalue exponentials ``e^± = e^{(μ±d)dt}``: ``ch = (e⁺ + e⁻)/2``,
+    ``sh = (e⁺ − e⁻)/(2d)``, whose difference loses at most ``log10(1/0.05)`` ≈ 1.3 digits and
+    which cannot overflow (Re λ < 0). Two exponentials instead of four transcendental complex
+    functions: ≈ 3× faster than ``exp``, ``cosh`` and ``sinh`` of the Cayley–Hamilton form.
+
+    Parameters
+    ----------
+    m : ElectricalModel
+        Model coefficients.
+    md : tuple
+        ``modes(m, omega_e)``.
+    dt : float
+        Interval length [s], >= 0.
+    """
+    mu, delta, d = md
+    z = d * dt
+    if z.real * z.real + z.imag * z.imag < _SERIES_LIMIT * _SERIES_LIMIT:
+        emu = cmath.exp(mu * dt)
         z2 = z * z
-        return 1.0 + z2 / 6.0 + z2 * z2 / 120.0
-    return cmath.sinh(z) / z
+        ch = emu * (1.0 + z2 * (0.5 + z2 * (1.0 / 24.0 + z2 * (1.0 / 720.0 + z2 / 40320.0))))
+        sh = emu * dt * (1.0 + z2 * (1.0 / 6.0 + z2 * (1.0 / 120.0 + z2 * (1.0 / 5040.0 + z2 / 362880.0))))
+    else:
+        e1 = cmath.exp((mu + d) * dt)
+        e2 = cmath.exp((mu - d) * dt)
+        ch = 0.5 * (e1 + e2)
+        sh = 0.5 * (e1 - e2) / d
+    return ch + sh * delta, sh * m.a12, sh * m.a21, ch - sh * delta
 
 
 @numba.njit(cache=True)
@@ -51,21 +95,7 @@ def transition(m, omega_e: float, dt: float):
     dt : float
         Interval length [s], >= 0.
     """
-    a22 = m.a22 + 1j * omega_e
-    mu = 0.5 * (m.a11 + a22)
-    delta = 0.5 * (m.a11 - a22)
-    d = cmath.sqrt(delta * delta + m.a12 * m.a21)
-    z = d * dt
-    if abs(z.real) < 20.0:
-        emu = cmath.exp(mu * dt)
-        ch = emu * cmath.cosh(z)
-        sh = emu * dt * sinhc(z)
-    else:  # stiff or long interval: separate exponentials cannot overflow (Re λ < 0)
-        e1 = cmath.exp((mu + d) * dt)
-        e2 = cmath.exp((mu - d) * dt)
-        ch = 0.5 * (e1 + e2)
-        sh = 0.5 * (e1 - e2) / d
-    return ch + sh * delta, sh * m.a12, sh * m.a21, ch - sh * delta
+    return transition_from(m, modes(m, omega_e), dt)
 
 
 @numba.njit(cache=True)

@@ -156,9 +156,10 @@ class Scenario(BaseModel):
         """Derived values are computed once (the scenario is immutable). The cache is keyed by the
         sections they depend on, so a ``model_copy`` that replaces a section never sees stale values."""
         full = (key, id(self.machine), id(self.control.model_scale))
-        if full not in self._derived:
-            self._derived[full] = make()
-        return self._derived[full]
+        derived = self._derived  # (a private attribute: each access goes through pydantic)
+        if full not in derived:
+            derived[full] = make()
+        return derived[full]
 
     def nominal_machine(self) -> MachineParams:
         """The machine the controller believes in: the preset with the section's overrides."""

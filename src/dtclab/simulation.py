@@ -137,7 +137,7 @@ def _run_python(run: _Run, controller: Controller, progress: Optional[ProgressFn
     if hasattr(controller, "reset"):
         controller.reset(run.ts, run.n)
     ns = len(run.sample_times)
-    phi_ts, gain = speed_cache(run.m, run.mech, run.pst[0]["omega_m"], run.ts)
+    speed = speed_cache(run.m, run.mech, run.pst[0]["omega_m"], run.ts)
     every = max(run.n // 100, 1)
     i_ref = 0
 
@@ -160,7 +160,7 @@ def _run_python(run: _Run, controller: Controller, progress: Optional[ProgressFn
             take_samples_at(run.m, run.sens, run.pst, run.samples)
             decide(k)
         execute_period_at(k, run.m, run.mech, run.sens, run.vdc, run.ts, delay, run.samples, run.plans, run.pst,
-                          run.seg, phi_ts, gain)
+                          run.seg, *speed)
         if delay == 1:
             decide(k)
         if progress is not None and ((k + 1) % every == 0 or k + 1 == run.n):

@@ -21,7 +21,14 @@ import numba
 import numpy as np
 
 from .inverter import state_voltage
-from .propagation import equilibrium_gain, stator_current, step, torque, transition
+from .propagation import (
+    equilibrium_gain,
+    modes,
+    stator_current,
+    step,
+    torque,
+    transition_from,
+)
 
 GAUSS_POINTS = 3
 _X, _W = np.polynomial.legendre.leggauss(GAUSS_POINTS)
@@ -39,6 +46,9 @@ def evaluate_at(m, seg, times):
     st = np.empty(n, np.int64)
     nseg = seg.shape[0]
     i = 0
+    w_key = np.nan
+    md = modes(m, 0.0)
+    gain = (0j, 0j)
     for q in range(n):
         t = times[q]
         while i + 1 < nseg and seg[i + 1].t <= t:
@@ -49,8 +59,12 @@ def evaluate_at(m, seg, times):
         if tau < 0.0:
             tau = 0.0
         r = seg[i]
+        if r.omega_e != w_key:  # the speed's constants, reused while it stays the same
+            w_key = r.omega_e
+            md = modes(m, w_key)
+            gain = equilibrium_gain(m, w_key)
         u = state_voltage(r.state, r.vdc)
-        ps[q], pr[q] = step(r.psi_s, r.psi_r, u, transition(m, r.omega_e, tau), equilibrium_gain(m, r.omega_e))
+        ps[q], pr[q] = step(r.psi_s, r.psi_r, u, transition_from(m, md, tau), gain)
         st[q] = r.state
     return ps, pr, st
 
@@ -67,7 +81,7 @@ def gauss_nodes(m, seg, t_a: float, t_b: float, gx, gw):
 
     Returns ``(t, w, ψ_s, |ψ_s|, T, i_s)``: node times [s], weights [s], stator flux and its
     magnitude [Wb], torque [N·m], stator current [A]. Quantities that depend only on the speed (equilibrium gain, eigenvalue
-    bound) and the node transition matrices are reused while the (speed, segment offset,
+    bound, the modes of ``e^{At}``) and the node transition matrices are reused while the (speed, segment offset,
     sub-interval length) repeat, which makes fixed-length plans (hysteresis DTC) cheap.
     """
     nseg = seg.shape[0]
@@ -94,6 +108,7 @@ def gauss_nodes(m, seg, t_a: float, t_b: float, gx, gw):
     key_len = np.nan
     w_key = np.nan
     gain = (0j, 0j)
+    md = modes(m, 0.0)
     q = 0
     for i in range(nseg):
         r = seg[i]
@@ -105,6 +120,7 @@ def gauss_nodes(m, seg, t_a: float, t_b: float, gx, gw):
             w_key = r.omega_e
             hmax = _H_RHO / _spectral_bound(m, w_key)
             gain = equilibrium_gain(m, w_key)
+            md = modes(m, w_key)
             key_off = np.nan
         nsub = int(np.ceil((hi - lo) / hmax))
         h = (hi - lo) / nsub
@@ -118,7 +134,7 @@ def gauss_nodes(m, seg, t_a: float, t_b: float, gx, gw):
             off = a - r.t
             if not (off == key_off and h == key_len):
                 for j in range(nq):
-                    p = transition(m, w_key, off + 0.5 * h * (gx[j] + 1.0))
+                    p = transition_from(m, md, off + 0.5 * h * (gx[j] + 1.0))
                     phis[j, 0] = p[0]
                     phis[j, 1] = p[1]
                     phis[j, 2] = p[2]
