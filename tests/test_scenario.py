@@ -142,3 +142,18 @@ def test_derived_values_follow_a_replaced_section():
     assert sc.plant_machine().name == "kaboli2008"
     other = sc.model_copy(update={"machine": MachineSection(preset="shyu2010-4kW")})
     assert other.plant_machine().name == "shyu2010-4kW" and sc.plant_machine().name == "kaboli2008"
+
+
+def test_derived_values_follow_a_section_that_took_a_freed_sections_place():
+    """Copies share the cache of derived values; a copy's machine section that is freed and
+    replaced by a new one (often at the same address) must not hand its values to the new one."""
+    sc = load_scenario()
+    for _ in range(50):
+        section = sc.machine.model_copy(update={"Rs": 0.3})
+        c = sc.model_copy(update={"machine": section})
+        assert c.plant_machine().Rs == 0.3
+        del c, section
+        d = sc.model_copy(update={"machine": sc.machine.model_copy(update={"Rs": 0.7})})
+        assert d.plant_machine().Rs == 0.7
+        del d
+    assert sc.plant_machine().Rs == dtclab.machine_preset("kaboli2008").Rs

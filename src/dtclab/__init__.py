@@ -7,6 +7,7 @@ from .openloop import OpenLoopResult, simulate_voltage
 from .result import Result, Waveforms
 from .scenario import Scenario, load_scenario
 from .simulation import simulate
+from .tuning import Tuning, tune
 
 __version__ = "0.1.0"
 
@@ -20,10 +21,12 @@ __all__ = [
     "OpenLoopResult",
     "Result",
     "Scenario",
+    "Tuning",
     "Waveforms",
     "load_scenario",
     "machine_preset",
     "preset_names",
     "simulate",
     "simulate_voltage",
+    "tune",
 ]

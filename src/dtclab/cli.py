@@ -5,7 +5,7 @@ from __future__ import annotations
 import signal
 import sys
 from pathlib import Path
-from typing import List, Optional
+from typing import List, Optional, Tuple
 
 import typer
 from rich.console import Console
@@ -27,6 +27,7 @@ try:  # typer >= 0.25 vendors click
     from typer._click.exceptions import NoArgsIsHelpError, UsageError
 except ImportError:  # pragma: no cover - older typer on click
     from click.exceptions import NoArgsIsHelpError, UsageError
+from .outdir import check_replaceable
 from .scenario import load_scenario, parse_override
 
 app = typer.Typer(add_completion=False, no_args_is_help=True,
@@ -67,7 +68,6 @@ def run(
     out: Path = typer.Option(Path("out/run"), "--out", help="Result directory."),
 ) -> None:
     """Simulate one scenario; write metrics.json, scenario.toml, waveforms.npz and torque.png."""
-    from .outdir import check_replaceable
     from .runner import run_to_directory
 
     try:
@@ -86,6 +86,46 @@ def run(
         f"rms torque error {m['torque_rms_error']:.4f} N·m  |  switching {m['switching_frequency_hz']:.0f} Hz"
         if m["ripple_factor"] is not None else f"mean torque {m['torque_mean']:.3f} N·m", highlight=False,
         soft_wrap=True)
+
+
+@app.command()
+def tune(
+    scenario: Optional[Path] = typer.Argument(None, help="Scenario TOML file (default: the embedded Kaboli 2008 scenario)."),
+    vary: str = typer.Option(..., "--vary", help="The scenario key to tune, e.g. control.torque_band."),
+    range_: Tuple[float, float] = typer.Option(..., "--range", help="LO HI: the values searched (their metrics must bracket the target)."),
+    target: str = typer.Option(..., "--target", help="METRIC=VALUE, e.g. switching_frequency_hz=1000."),
+    rtol: float = typer.Option(0.01, "--rtol", help="Stop within this relative distance of the target."),
+    set_: List[str] = typer.Option([], "--set", help="Override a scenario key, e.g. --set control.kind=predictive."),
+    out: Path = typer.Option(Path("out/tune"), "--out", help="Result directory."),
+) -> None:
+    """Find the value of one key at which a metric reaches a target (e.g. the band for a switching frequency)."""
+    from .runner import tuning_to_directory
+    from .tuning import tune as search
+
+    try:
+        overrides = dict(parse_override(item) for item in set_)
+        metric, value = parse_override(target) if "=" in target else (target, None)
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise DtclabInputError("--target", f"expected METRIC=NUMBER, e.g. switching_frequency_hz=1000, got {target!r}")
+        sc = load_scenario(scenario, overrides)
+        check_replaceable(out.resolve())
+        with progress_bar() as bar:
+            task = bar.add_task("tuning", total=None)
+
+            def progress(n: int, v: float, m: float) -> None:
+                bar.update(task, completed=n, description=f"{vary} = {v:.6g} → {metric} = {m:.6g}")
+
+            found = search(sc, vary, range_, metric, float(value), rtol=rtol, progress=progress)
+            bar.update(task, description="final run", completed=0, total=sc.n_periods)
+            tuning_to_directory(found, out, progress=lambda done, total: bar.update(task, completed=done))
+    except DtclabInputError as exc:
+        fail(exc)
+    verdict = (f"within {found.rtol:.0%} of the target" if found.within_tolerance else
+               "the closest run: the metric jumps across the target there, none is within tolerance")
+    _out.print(f"{vary} = {found.value:.6g} gives {metric} = {found.achieved:.6g} (target {found.target:g}; "
+               f"{verdict}) after {len(found.evaluations)} runs", highlight=False, soft_wrap=True)
+    _out.print(f"wrote {out}/ (tune.json, tune.png, and the tuned run: metrics.json, scenario.toml, waveforms.npz, "
+               "torque.png)", soft_wrap=True)
 
 
 @app.command()

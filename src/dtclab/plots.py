@@ -1,4 +1,4 @@
-"""Figures of a run (matplotlib, headless)."""
+"""Figures of a run and of a tuning search (matplotlib, headless)."""
 
 from __future__ import annotations
 
@@ -63,6 +63,35 @@ def torque_figure(result: Result, path: "str | Path", periods: int = DEFAULT_PER
     title = (f"{sc.control.kind} DTC, {sc.machine.preset}, {sc.operation.speed_rpm:g} rpm, "
              f"T* = {sc.operation.torque_ref:g} N·m, Ts = {sc.control.ts * 1e6:g} µs, delay {sc.control.delay}")
     torque_axes(ax_t, ax_c, result, periods, start, title)
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def tune_figure(tuning, path: "str | Path") -> Path:
+    """Write the search of :func:`dtclab.tuning.tune` to ``path``: the metric at every value tried
+    (numbered in order), the target with its tolerance, and the value found."""
+    fig, ax = plt.subplots(figsize=(7, 4.2))
+    values = np.array([v for v, _ in tuning.evaluations])
+    metric = np.array([m for _, m in tuning.evaluations])
+    order = np.argsort(values)
+    ax.plot(values[order], metric[order], color="0.7", lw=0.8, zorder=1)
+    ax.scatter(values, metric, s=18, color="C0", zorder=2, label="runs of the search")
+    for i, (v, m) in enumerate(tuning.evaluations, start=1):
+        ax.annotate(str(i), (v, m), textcoords="offset points", xytext=(3, 3), fontsize=6, color="0.4")
+    tol = tuning.rtol * abs(tuning.target)
+    ax.axhspan(tuning.target - tol, tuning.target + tol, color="C2", alpha=0.15, lw=0)
+    ax.axhline(tuning.target, color="C2", lw=1.0, ls="--", label=f"target {tuning.target:g}")
+    ax.scatter([tuning.value], [tuning.achieved], s=70, facecolors="none", edgecolors="C3", lw=1.5, zorder=3,
+               label=f"found: {tuning.key} = {tuning.value:.6g}")
+    ax.set_xlabel(tuning.key)
+    ax.set_ylabel(tuning.metric)
+    ax.set_title(f"tuning {tuning.key} for {tuning.metric} = {tuning.target:g}"
+                 + ("" if tuning.within_tolerance else "\nno run within tolerance: the metric jumps across the target"),
+                 fontsize=9)
+    ax.legend(fontsize=7)
     fig.tight_layout()
     path = Path(path)
     fig.savefig(path, dpi=120)

@@ -94,6 +94,15 @@ def _run_body(d: Path) -> str:
     metrics = json.loads((d / "metrics.json").read_text(encoding="utf-8"))
     rows = [[k, metrics.get(k), UNITS.get(k, "")] for k in METRIC_KEYS if k in metrics]
     parts = ["<h2>Metrics</h2>", _table(["metric", "value", "unit"], rows)]
+    if (d / "tune.json").is_file():  # a `dtclab tune` directory: the tuned run and its search
+        t = json.loads((d / "tune.json").read_text(encoding="utf-8"))
+        parts += [f"<h2>Tuning of {html.escape(t['key'])}</h2>",
+                  _table(["", ""], [["target", f"{t['metric']} = {t['target']:g} (± {t['rtol']:.2%})"],
+                                    ["found", f"{t['key']} = {t['value']:.6g}"],
+                                    ["achieved", f"{t['metric']} = {t['achieved']:.6g}"],
+                                    ["within tolerance", "yes" if t["within_tolerance"] else
+                                     "no: the metric jumps across the target"],
+                                    ["runs", str(len(t["evaluations"]))]])]
     for png in sorted(d.glob("*.png")):
         parts.append(_img(png.read_bytes(), png.name))
     parts += ["<h2>Scenario</h2>", _pre((d / "scenario.toml").read_text(encoding="utf-8"))]

@@ -1,4 +1,4 @@
-"""`dtclab run`: simulate one scenario and write its result directory."""
+"""`dtclab run` and `dtclab tune`: simulate one scenario and write its result directory."""
 
 from __future__ import annotations
 
@@ -6,10 +6,11 @@ from pathlib import Path
 from typing import Optional
 
 from .outdir import atomic_directory, check_replaceable, write_json
-from .plots import torque_figure
+from .plots import torque_figure, tune_figure
 from .result import Result
 from .scenario import Scenario
 from .simulation import ProgressFn, simulate
+from .tuning import Tuning
 
 
 def write_run(result: Result, directory: Path) -> None:
@@ -26,4 +27,16 @@ def run_to_directory(scenario: Scenario, out: "str | Path", progress: Optional[P
     result = simulate(scenario, progress=progress)
     with atomic_directory(out, "run") as stage:
         write_run(result, stage)
+    return result
+
+
+def tuning_to_directory(tuning: Tuning, out: "str | Path", progress: Optional[ProgressFn] = None) -> Result:
+    """Write the run of the tuned scenario (as :func:`run_to_directory`, with its dense output)
+    plus ``tune.json`` (the search) and ``tune.png`` into ``out``, atomically; return the run."""
+    check_replaceable(Path(out).resolve())
+    result = simulate(tuning.scenario.resolved(), progress=progress)
+    with atomic_directory(out, "run") as stage:
+        write_run(result, stage)
+        write_json(stage / "tune.json", tuning.to_dict())
+        tune_figure(tuning, stage / "tune.png")
     return result

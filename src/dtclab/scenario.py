@@ -153,13 +153,18 @@ class Scenario(BaseModel):
         return hash(json.dumps(self.model_dump(), sort_keys=True, default=str))
 
     def _once(self, key: str, make):
-        """Derived values are computed once (the scenario is immutable). The cache is keyed by the
-        sections they depend on, so a ``model_copy`` that replaces a section never sees stale values."""
-        full = (key, id(self.machine), id(self.control.model_scale))
+        """Derived values are computed once (the scenario is immutable). ``model_copy`` shares this
+        cache between copies, so each value is stored with the very section objects it was derived
+        from and reused only while they are the ones in place: a copy that replaces a section
+        recomputes. (Keys of ``id()``s alone went stale once a section was freed and a new one
+        took its address.)"""
+        sections = (self.machine, self.control.model_scale)
         derived = self._derived  # (a private attribute: each access goes through pydantic)
-        if full not in derived:
-            derived[full] = make()
-        return derived[full]
+        entry = derived.get(key)
+        if entry is None or entry[0][0] is not sections[0] or entry[0][1] is not sections[1]:
+            entry = (sections, make())
+            derived[key] = entry
+        return entry[1]
 
     def nominal_machine(self) -> MachineParams:
         """The machine the controller believes in: the preset with the section's overrides."""

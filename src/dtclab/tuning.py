@@ -1,0 +1,183 @@
+"""`dtclab tune`: the value of one scenario key at which a metric reaches a target.
+
+The typical use is a fair comparison of controllers at **equal switching frequency**: hysteresis
+DTC's switching frequency follows its bands, so two controllers run with the same bands switch at
+different rates (Kaboli's predictive controller about twice as often as the conventional one at
+1300 rpm) and their ripple is not comparable. ``tune`` finds, e.g., the ``control.torque_band``
+at which ``switching_frequency_hz`` is 1 kHz.
+
+The search is Brent's method (:func:`scipy.optimize.brentq`) on ``metric(value) − target`` over
+the given range, whose ends must bracket the target. It stops as soon as a simulated run is
+within ``rtol`` of the target. DTC metrics are piecewise in a parameter (a band that changes by
+a hair can move one commutation across the window's edge), so the search may end at a jump
+across the target: the result is then the closest run evaluated, marked as not within tolerance.
+Every evaluation is a full simulation of the scenario with dense output off (metrics do not
+depend on it).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Callable, Optional
+
+from .errors import DtclabInputError
+from .metrics import METRIC_KEYS
+from .scenario import Scenario, load_scenario, validate_document, with_overrides
+from .simulation import simulate
+
+#: Brent iterations at most (each is one simulation).
+MAX_EVALUATIONS = 60
+
+#: The search also ends when the bracket is narrower than this share of the range (at a jump of
+#: the metric, narrower brackets only repeat the two sides of it).
+XTOL = 1e-4
+
+#: Callback (evaluations so far, the latest value of the key, the metric there).
+TuneProgress = Callable[[int, float, float], None]
+
+
+@dataclass(frozen=True)
+class Tuning:
+    """The outcome of :func:`tune`.
+
+    Parameters
+    ----------
+    key, metric : str
+        The tuned scenario key and the targeted metric.
+    target : float
+        The metric's target value [its unit].
+    value : float
+        The key's value of the closest run [its unit].
+    achieved : float
+        The metric there.
+    within_tolerance : bool
+        ``|achieved − target| <= rtol · |target|`` (false: the metric jumps across the target).
+    scenario : Scenario
+        The scenario with ``key = value`` (not resolved).
+    evaluations : tuple of (float, float)
+        Every run of the search in order: (value of the key, metric).
+    """
+
+    key: str
+    metric: str
+    target: float
+    rtol: float
+    value: float
+    achieved: float
+    within_tolerance: bool
+    scenario: Scenario
+    evaluations: tuple
+
+    def to_dict(self) -> dict:
+        """The outcome as plain data (for ``tune.json``)."""
+        return {"key": self.key, "metric": self.metric, "target": self.target, "rtol": self.rtol,
+                "value": self.value, "achieved": self.achieved, "within_tolerance": self.within_tolerance,
+                "evaluations": [{"value": v, "metric": m} for v, m in self.evaluations]}
+
+
+class _Reached(Exception):
+    """Raised inside the root finder to stop at the first run within tolerance."""
+
+
+def _check_request(metric: str, target: float, bounds: tuple, rtol: float) -> tuple[float, float]:
+    if metric not in METRIC_KEYS:
+        raise DtclabInputError("--target", f"unknown metric {metric!r}; allowed: {', '.join(METRIC_KEYS)}")
+    if isinstance(target, bool) or not isinstance(target, (int, float)) or not math.isfinite(target):
+        raise DtclabInputError("--target", f"the target of {metric} must be a finite number, got {target!r}")
+    try:
+        lo, hi = (float(b) for b in bounds)
+    except (TypeError, ValueError):
+        raise DtclabInputError("--range", f"must be two numbers LO HI, got {bounds!r}") from None
+    if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+        raise DtclabInputError("--range", f"must be two finite numbers with LO < HI, got {lo!r} {hi!r}")
+    if not (isinstance(rtol, (int, float)) and 0.0 < rtol < 1.0):
+        raise DtclabInputError("--rtol", f"must lie in (0, 1), got {rtol!r}")
+    return lo, hi
+
+
+def _value_at(doc: dict, key: str):
+    node = doc
+    for part in key.split("."):
+        node = node.get(part) if isinstance(node, dict) else None
+    return node
+
+
+def tune(scenario: "Scenario | dict | str | None", key: str, bounds: "tuple[float, float]", metric: str, target: float,
+         rtol: float = 0.01, progress: Optional[TuneProgress] = None) -> Tuning:
+    """Find the value of ``key`` in ``bounds`` at which ``metric`` equals ``target``.
+
+    Parameters
+    ----------
+    scenario : Scenario, dict, path or None
+        The scenario to tune, as :func:`dtclab.simulate` takes it.
+    key : str
+        A numeric dotted scenario key, e.g. ``control.torque_band`` [its unit].
+    bounds : (float, float)
+        The range searched, ``LO < HI``; the metric at its ends must bracket the target.
+    metric : str
+        One of :data:`dtclab.metrics.METRIC_KEYS`, e.g. ``switching_frequency_hz``.
+    target : float
+        The metric's target [its unit].
+    rtol : float
+        Stop at the first run with ``|metric − target| <= rtol · |target|``.
+    progress : callable(evaluations, value, metric), optional
+        Called after every simulation.
+
+    Raises
+    ------
+    DtclabInputError
+        An unknown metric or key, a key that is not numeric, a value of the range the key does not
+        allow (the message gives the allowed range), or a range whose ends do not bracket the target.
+    """
+    from scipy.optimize import brentq  # (not at import: scipy.optimize costs every dtclab process ~0.1 s)
+
+    lo, hi = _check_request(metric, target, bounds, rtol)
+    sc0 = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+    doc = sc0.model_dump()
+    ends = [validate_document(with_overrides(doc, {key: v})) for v in (lo, hi)]  # named-key errors
+    got = _value_at(ends[0].model_dump(), key)
+    if isinstance(got, (bool, int)) or not isinstance(got, float) or got != lo:
+        raise DtclabInputError(key, "is not a continuous numeric scenario key that can be tuned "
+                               f"(set to {lo:g}, it reads {got!r})")
+    evaluations: list[tuple[float, float]] = []
+    tol = rtol * abs(target)
+
+    def run(value: float, sc: "Scenario | None" = None) -> float:
+        if sc is None:
+            sc = validate_document(with_overrides(doc, {key: value}))
+        sc = sc.model_copy(update={"output": sc.output.model_copy(update={"dt": 0.0})})
+        m = simulate(sc).metrics[metric]
+        if m is None or not math.isfinite(m):
+            raise DtclabInputError("--range", f"{metric} is undefined at {key} = {value:g}; narrow the range")
+        evaluations.append((value, float(m)))
+        if progress is not None:
+            progress(len(evaluations), value, float(m))
+        return float(m) - target
+
+    f_lo = run(lo, ends[0])
+    f_hi = None if abs(f_lo) <= tol else run(hi, ends[1])
+    if f_hi is not None and abs(f_hi) > tol and (f_lo > 0) == (f_hi > 0):
+        raise DtclabInputError(
+            "--target", f"{metric} is {evaluations[0][1]:.6g} at {key} = {lo:g} and {evaluations[1][1]:.6g} at "
+            f"{hi:g}: the target {target:g} is not between them; widen --range or change the target")
+
+    known = {lo: f_lo, hi: f_hi}
+
+    def f(value: float) -> float:
+        if value in known:  # brentq starts with the ends, simulated above
+            return known[value]
+        r = run(value)
+        if abs(r) <= tol:
+            raise _Reached
+        return r
+
+    if f_hi is not None and abs(f_hi) > tol:
+        try:
+            brentq(f, lo, hi, xtol=XTOL * (hi - lo), maxiter=MAX_EVALUATIONS, disp=False)
+        except _Reached:
+            pass
+    value, achieved = min(evaluations, key=lambda e: abs(e[1] - target))
+    return Tuning(key=key, metric=metric, target=float(target), rtol=float(rtol), value=value, achieved=achieved,
+                  within_tolerance=abs(achieved - target) <= tol,
+                  scenario=validate_document(with_overrides(doc, {key: value})), evaluations=tuple(evaluations))
