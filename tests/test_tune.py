@@ -27,13 +27,43 @@ def _speed_for(plant, stator_hz: float, flux: float, torque: float) -> float:
 def test_the_speed_tuned_for_a_stator_frequency_is_the_equivalent_circuits():
     sc = dtclab.load_scenario(None, {"control.kind": "predictive", **SHORT})
     found = tune(sc, "operation.speed_rpm", (100.0, 1400.0), "stator_frequency_hz", 30.0, rtol=1e-3)
-    assert found.within_tolerance and abs(found.achieved - 30.0) <= 0.03
+    assert found.within_tolerance and found.stop == "tolerance" and abs(found.achieved - 30.0) <= 0.03
     assert 100.0 < found.value < 1400.0 and found.scenario.operation.speed_rpm == found.value
     m = dtclab.simulate(found.scenario).metrics
-    # the slip belongs to the run's own mean flux and torque (DTC holds them near ψ*, T*, not exactly)
-    expected = _speed_for(found.scenario.plant_machine(), found.achieved, m["flux_mean"], m["torque_mean"])
-    assert found.value == pytest.approx(expected, abs=0.2)  # of ≈ 880 rpm
-    assert len(found.evaluations) <= 12
+    # the slip belongs to the run's own mean flux and torque (DTC holds them near ψ*, T*, not exactly);
+    # the circuit's speed for 30 Hz, within the tolerance (0.03 Hz = 0.9 rpm at pp = 2) and 0.2 rpm
+    plant = found.scenario.plant_machine()
+    expected = _speed_for(plant, 30.0, m["flux_mean"], m["torque_mean"])
+    assert found.value == pytest.approx(expected, abs=0.2 + 0.03 * 60 / plant.pp)  # of ≈ 880 rpm
+    # it stopped at the first run within tolerance
+    tol = found.tolerance
+    assert tol == pytest.approx(0.03) and abs(found.evaluations[-1][1] - 30.0) <= tol
+    assert all(abs(mv - 30.0) > tol for _, mv in found.evaluations[:-1]) and len(found.evaluations) <= 12
+
+
+def test_a_search_that_meets_no_tolerance_ends_at_the_jump_with_the_closest_run():
+    """Switching frequency is a count: between two bands it jumps, so a tolerance of 1e-9 is never
+    met; the search narrows the bracket around a jump across the target and returns the closest run."""
+    from dtclab.tuning import XTOL
+
+    sc = dtclab.load_scenario(None, {"operation.speed_rpm": 100.0, **SHORT})
+    ends = [dtclab.simulate(sc.model_copy(update={"control": sc.control.model_copy(update={"torque_band": b})}))
+            .metrics["switching_frequency_hz"] for b in (0.5, 2.0)]
+    target = 0.5 * sum(ends)
+    found = tune(sc, "control.torque_band", (0.5, 2.0), "switching_frequency_hz", target, rtol=1e-9)
+    assert not found.within_tolerance and found.stop == "bracket" and "jumps" in found.verdict
+    assert abs(found.achieved - target) == min(abs(mv - target) for _, mv in found.evaluations)
+    runs = sorted(found.evaluations)
+    gaps = [b[0] - a[0] for a, b in zip(runs, runs[1:]) if (a[1] - target) * (b[1] - target) < 0]
+    assert gaps and min(gaps) <= 2.1 * XTOL * 1.5
+
+
+def test_a_target_of_zero_takes_its_tolerance_from_the_metric_at_the_ends():
+    sc = dtclab.load_scenario(None, {"control.kind": "predictive", **SHORT})
+    found = tune(sc, "operation.torque_ref", (-5.0, 5.0), "torque_mean", 0.0, rtol=0.01)
+    ends = [mv for v, mv in found.evaluations if v in (-5.0, 5.0)]
+    assert found.tolerance == pytest.approx(0.01 * max(abs(e) for e in ends))
+    assert found.within_tolerance and abs(found.achieved) <= found.tolerance and abs(found.value) < 1.0
 
 
 def test_a_tuned_band_reruns_to_the_metric_it_reports_with_dense_output_on():
@@ -59,6 +89,9 @@ def test_a_tuned_band_reruns_to_the_metric_it_reports_with_dense_output_on():
     ("control.kind", (0.0, 1.0), "ripple_factor", 0.3, "control.kind", ""),
     ("machine.pp", (1.0, 3.0), "ripple_factor", 0.3, "machine.pp", "integer"),
     ("control.nope", (0.5, 2.0), "ripple_factor", 0.3, "control.nope", ""),
+    ("", (0.5, 2.0), "ripple_factor", 0.3, "--vary", "dotted"),
+    ("control.torque_band", "19", "ripple_factor", 0.3, "--range", "two numbers"),
+    ("control.torque_band", (0.5, 2.0), "ripple_factor", True, "--target", "finite number"),
     ("operation.speed_rpm", (100.0, 200.0), "stator_frequency_hz", 1000.0, "--target", "not between"),
 ])
 def test_bad_requests_are_one_line_errors_naming_the_field(key, bounds, metric, target, field, text):
@@ -66,6 +99,16 @@ def test_bad_requests_are_one_line_errors_naming_the_field(key, bounds, metric, 
     with pytest.raises(DtclabInputError) as err:
         tune(sc, key, bounds, metric, target)
     assert err.value.key == field and text in err.value.message and "\n" not in str(err.value)
+
+
+def test_the_tolerance_must_be_a_fraction_and_numpy_numbers_are_numbers():
+    import numpy as np
+
+    sc = dtclab.load_scenario(None, SHORT)
+    for rtol in (0.0, 1.0, -0.1, math.nan):
+        with pytest.raises(DtclabInputError, match="--rtol") as err:
+            tune(sc, "control.torque_band", (np.float32(0.5), np.int64(2)), "ripple_factor", np.float32(0.3), rtol=rtol)
+        assert err.value.key == "--rtol"
 
 
 def test_the_command_writes_the_tuned_run_and_its_search(tmp_path):
@@ -78,13 +121,13 @@ def test_the_command_writes_the_tuned_run_and_its_search(tmp_path):
     assert t["within_tolerance"] and abs(t["achieved"] - 30) <= 0.3 and len(t["evaluations"]) >= 3
     assert dtclab.load_scenario(out / "scenario.toml").operation.speed_rpm == t["value"]
     assert {"metrics.json", "waveforms.npz", "torque.png", "tune.png"} <= {p.name for p in out.iterdir()}
-    assert f"operation.speed_rpm = {t['value']:.6g}" in res.stdout
+    assert f"operation.speed_rpm = {t['value']:.6g}" in res.stdout and f"after {len(t['evaluations'])} runs" in res.stdout
     from dtclab.report import render_report
 
     kind, page = render_report(out)
     assert kind == "run" and "Tuning of operation.speed_rpm" in page and page.count("<img") == 2
 
-    bad = subprocess.run(cmd[:-4] + ["--target", "stator_frequency_hz", "--out", str(tmp_path / "x")],
-                         capture_output=True, text=True)
-    assert bad.returncode == 2 and "--target" in bad.stderr and "Traceback" not in bad.stderr
-    assert not (tmp_path / "x").exists()
+    for wrong in (["--target", "stator_frequency_hz"], ["--target", "stator_frequency_hz=500"]):  # the 2nd: 2 runs
+        bad = subprocess.run(cmd[:-4] + wrong + ["--out", str(tmp_path / "x")], capture_output=True, text=True)
+        assert bad.returncode == 2 and bad.stderr.startswith("error: --target:") and bad.stderr.count("\n") == 1
+        assert not (tmp_path / "x").exists()

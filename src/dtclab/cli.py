@@ -32,8 +32,8 @@ from .scenario import load_scenario, parse_override
 
 app = typer.Typer(add_completion=False, no_args_is_help=True,
                   help="Simulate, compare and tune direct torque control of induction-motor drives.")
-_err = Console(stderr=True)
-_out = Console()
+_err = Console(stderr=True, markup=False)  # no markup: paths and keys may hold brackets
+_out = Console(markup=False)
 
 
 @app.callback()
@@ -51,8 +51,9 @@ class RateColumn(ProgressColumn):
 
 def progress_bar() -> Progress:
     """A rich progress bar on stderr: done / total, rate, elapsed and remaining time."""
-    return Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(), RateColumn(),
-                    TimeElapsedColumn(), TimeRemainingColumn(), console=_err, transient=True)
+    return Progress(TextColumn("{task.description}", style="bold", markup=False), BarColumn(), MofNCompleteColumn(),
+                    RateColumn(), TimeElapsedColumn(), TimeRemainingColumn(), console=_err, transient=True,
+                    disable=not _err.is_terminal)  # (no bar in logs and pipes, where it cannot redraw)
 
 
 def fail(exc: "DtclabInputError | DtclabRunError") -> None:
@@ -109,21 +110,20 @@ def tune(
             raise DtclabInputError("--target", f"expected METRIC=NUMBER, e.g. switching_frequency_hz=1000, got {target!r}")
         sc = load_scenario(scenario, overrides)
         check_replaceable(out.resolve())
-        with progress_bar() as bar:
-            task = bar.add_task("tuning", total=None)
+        with progress_bar() as bar:  # its line appears with the first run: input errors come before it
+            task = bar.add_task("tuning", total=None, visible=False)
 
             def progress(n: int, v: float, m: float) -> None:
-                bar.update(task, completed=n, description=f"{vary} = {v:.6g} → {metric} = {m:.6g}")
+                bar.update(task, completed=n, visible=True, description=f"{vary} = {v:.6g} → {metric} = {m:.6g}")
 
             found = search(sc, vary, range_, metric, float(value), rtol=rtol, progress=progress)
-            bar.update(task, description="final run", completed=0, total=sc.n_periods)
+            bar.update(task, description="final run", completed=0, total=found.scenario.n_periods)
             tuning_to_directory(found, out, progress=lambda done, total: bar.update(task, completed=done))
     except DtclabInputError as exc:
         fail(exc)
-    verdict = (f"within {found.rtol:.0%} of the target" if found.within_tolerance else
-               "the closest run: the metric jumps across the target there, none is within tolerance")
+    runs = len(found.evaluations)
     _out.print(f"{vary} = {found.value:.6g} gives {metric} = {found.achieved:.6g} (target {found.target:g}; "
-               f"{verdict}) after {len(found.evaluations)} runs", highlight=False, soft_wrap=True)
+               f"{found.verdict}) after {runs} run{'s' if runs > 1 else ''}", highlight=False, soft_wrap=True)
     _out.print(f"wrote {out}/ (tune.json, tune.png, and the tuned run: metrics.json, scenario.toml, waveforms.npz, "
                "torque.png)", soft_wrap=True)
 
@@ -228,7 +228,7 @@ def presets() -> None:
         table.add_row(name, *(f"{v:.4g}" for v in (m.Rs, m.Rr, m.Ls, m.Lr, m.Lm, m.pp, m.psi_nom, m.T_nom)))
     _out.print(table)
     for name in preset_names():
-        _out.print(f"[bold]{name}[/bold]: {preset_source(name)}", soft_wrap=True)
+        _out.print(Text.assemble((name, "bold"), f": {preset_source(name)}"), soft_wrap=True)
 
 
 def first_table(markdown: str, title: str = "") -> Table:

@@ -28,9 +28,19 @@ def check_replaceable(target: Path, key: str = "--out") -> None:
     without the marker (a typo in ``--out`` must never delete someone's work)."""
     if target.exists() and not target.is_dir():
         raise DtclabInputError(key, f"{target} is a file, not a directory")
+    check_parents(target, key)
     if target.is_dir() and any(target.iterdir()) and not (target / MARKER).is_file():
         raise DtclabInputError(key, f"{target} exists and was not written by dtclab (no {MARKER} marker); "
                                "choose another directory or remove it")
+
+
+def check_parents(target: Path, key: str = "--out") -> None:
+    """The nearest existing parent of ``target`` must be a directory (not a file)."""
+    for parent in target.parents:
+        if parent.exists():
+            if not parent.is_dir():
+                raise DtclabInputError(key, f"{parent} is a file: {target} cannot be created inside it")
+            return
 
 
 def mark(directory: Path, kind: str) -> None:

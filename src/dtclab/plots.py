@@ -89,8 +89,7 @@ def tune_figure(tuning, path: "str | Path") -> Path:
     ax.set_xlabel(tuning.key)
     ax.set_ylabel(tuning.metric)
     ax.set_title(f"tuning {tuning.key} for {tuning.metric} = {tuning.target:g}"
-                 + ("" if tuning.within_tolerance else "\nno run within tolerance: the metric jumps across the target"),
-                 fontsize=9)
+                 + ("" if tuning.within_tolerance else "\n" + tuning.verdict.split(" (")[0]), fontsize=9)
     ax.legend(fontsize=7)
     fig.tight_layout()
     path = Path(path)

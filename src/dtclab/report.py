@@ -97,11 +97,11 @@ def _run_body(d: Path) -> str:
     if (d / "tune.json").is_file():  # a `dtclab tune` directory: the tuned run and its search
         t = json.loads((d / "tune.json").read_text(encoding="utf-8"))
         parts += [f"<h2>Tuning of {html.escape(t['key'])}</h2>",
-                  _table(["", ""], [["target", f"{t['metric']} = {t['target']:g} (± {t['rtol']:.2%})"],
+                  _table(["", ""], [["target", f"{t['metric']} = {t['target']:g} (± {t['tolerance']:.4g}, "
+                                                f"rtol {t['rtol']:g})"],
                                     ["found", f"{t['key']} = {t['value']:.6g}"],
                                     ["achieved", f"{t['metric']} = {t['achieved']:.6g}"],
-                                    ["within tolerance", "yes" if t["within_tolerance"] else
-                                     "no: the metric jumps across the target"],
+                                    ["search", t["verdict"]],
                                     ["runs", str(len(t["evaluations"]))]])]
     for png in sorted(d.glob("*.png")):
         parts.append(_img(png.read_bytes(), png.name))

@@ -20,7 +20,7 @@ from typing import Iterable
 
 from .errors import DtclabInputError
 from .metrics import METRIC_KEYS
-from .outdir import MARKER, mark
+from .outdir import MARKER, check_parents, mark
 
 #: Layout of the points table; a store of another layout (another dtclab version) is refused.
 _LAYOUT = "idx,point_key,wall_s," + ",".join(METRIC_KEYS)
@@ -50,6 +50,7 @@ class Store:
         d = Path(directory).resolve()
         if d.exists() and not d.is_dir():
             raise DtclabInputError("--out", f"{d} is a file, not a directory")
+        check_parents(d)
         if d.is_dir() and not (d / "store.sqlite").is_file() and any(p.name != ".lock" for p in d.iterdir()):
             raise DtclabInputError("--out", f"{d} exists and holds no dtclab sweep; choose another directory")
         d.mkdir(parents=True, exist_ok=True)

@@ -18,6 +18,8 @@ depend on it).
 from __future__ import annotations
 
 import math
+import numbers
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Callable, Optional
 
@@ -26,7 +28,7 @@ from .metrics import METRIC_KEYS
 from .scenario import Scenario, load_scenario, validate_document, with_overrides
 from .simulation import simulate
 
-#: Brent iterations at most (each is one simulation).
+#: Brent iterations at most (one simulation each, after the two ends).
 MAX_EVALUATIONS = 60
 
 #: The search also ends when the bracket is narrower than this share of the range (at a jump of
@@ -35,6 +37,14 @@ XTOL = 1e-4
 
 #: Callback (evaluations so far, the latest value of the key, the metric there).
 TuneProgress = Callable[[int, float, float], None]
+
+#: Why a search ended (``Tuning.stop``).
+STOPS = {
+    "tolerance": "a run within tolerance",
+    "bracket": f"no run within tolerance: the metric jumps across the target (the bracket narrowed to "
+               f"{XTOL:g} of the range around the jump)",
+    "iterations": f"no run within tolerance after {MAX_EVALUATIONS} iterations",
+}
 
 
 @dataclass(frozen=True)
@@ -46,13 +56,20 @@ class Tuning:
     key, metric : str
         The tuned scenario key and the targeted metric.
     target : float
-        The metric's target value [its unit].
+        The metric's target [its unit].
+    rtol : float
+        The relative tolerance asked for [-].
+    tolerance : float
+        The absolute tolerance it gives: ``rtol·|target|``, or for a target of 0,
+        ``rtol·max(|metric at LO|, |metric at HI|)`` [the metric's unit].
     value : float
         The key's value of the closest run [its unit].
     achieved : float
         The metric there.
     within_tolerance : bool
-        ``|achieved − target| <= rtol · |target|`` (false: the metric jumps across the target).
+        ``|achieved − target| <= tolerance``.
+    stop : str
+        Why the search ended: a key of :data:`STOPS`.
     scenario : Scenario
         The scenario with ``key = value`` (not resolved).
     evaluations : tuple of (float, float)
@@ -63,16 +80,26 @@ class Tuning:
     metric: str
     target: float
     rtol: float
+    tolerance: float
     value: float
     achieved: float
     within_tolerance: bool
+    stop: str
     scenario: Scenario
     evaluations: tuple
+
+    @property
+    def verdict(self) -> str:
+        """One line on how the search ended."""
+        if self.stop == "tolerance":
+            return f"within {self.tolerance:.4g} ({self.rtol * 100:g} %) of the target"
+        return STOPS[self.stop]
 
     def to_dict(self) -> dict:
         """The outcome as plain data (for ``tune.json``)."""
         return {"key": self.key, "metric": self.metric, "target": self.target, "rtol": self.rtol,
-                "value": self.value, "achieved": self.achieved, "within_tolerance": self.within_tolerance,
+                "tolerance": self.tolerance, "value": self.value, "achieved": self.achieved,
+                "within_tolerance": self.within_tolerance, "stop": self.stop, "verdict": self.verdict,
                 "evaluations": [{"value": v, "metric": m} for v, m in self.evaluations]}
 
 
@@ -80,18 +107,22 @@ class _Reached(Exception):
     """Raised inside the root finder to stop at the first run within tolerance."""
 
 
-def _check_request(metric: str, target: float, bounds: tuple, rtol: float) -> tuple[float, float]:
+def _check_request(key: str, metric: str, target: float, bounds: tuple, rtol: float) -> tuple[float, float]:
+    if not isinstance(key, str) or not key or any(not p for p in key.split(".")):
+        raise DtclabInputError("--vary", f"must be a dotted scenario key such as control.torque_band, got {key!r}")
     if metric not in METRIC_KEYS:
         raise DtclabInputError("--target", f"unknown metric {metric!r}; allowed: {', '.join(METRIC_KEYS)}")
-    if isinstance(target, bool) or not isinstance(target, (int, float)) or not math.isfinite(target):
+    if isinstance(target, bool) or not isinstance(target, numbers.Real) or not math.isfinite(target):
         raise DtclabInputError("--target", f"the target of {metric} must be a finite number, got {target!r}")
+    if isinstance(bounds, (str, bytes)) or not isinstance(bounds, Sequence) or len(bounds) != 2:
+        raise DtclabInputError("--range", f"must be two numbers LO HI, got {bounds!r}")
     try:
         lo, hi = (float(b) for b in bounds)
     except (TypeError, ValueError):
         raise DtclabInputError("--range", f"must be two numbers LO HI, got {bounds!r}") from None
     if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
         raise DtclabInputError("--range", f"must be two finite numbers with LO < HI, got {lo!r} {hi!r}")
-    if not (isinstance(rtol, (int, float)) and 0.0 < rtol < 1.0):
+    if isinstance(rtol, bool) or not isinstance(rtol, numbers.Real) or not 0.0 < rtol < 1.0:
         raise DtclabInputError("--rtol", f"must lie in (0, 1), got {rtol!r}")
     return lo, hi
 
@@ -112,7 +143,7 @@ def tune(scenario: "Scenario | dict | str | None", key: str, bounds: "tuple[floa
     scenario : Scenario, dict, path or None
         The scenario to tune, as :func:`dtclab.simulate` takes it.
     key : str
-        A numeric dotted scenario key, e.g. ``control.torque_band`` [its unit].
+        A continuous numeric dotted scenario key, e.g. ``control.torque_band`` [its unit].
     bounds : (float, float)
         The range searched, ``LO < HI``; the metric at its ends must bracket the target.
     metric : str
@@ -120,19 +151,21 @@ def tune(scenario: "Scenario | dict | str | None", key: str, bounds: "tuple[floa
     target : float
         The metric's target [its unit].
     rtol : float
-        Stop at the first run with ``|metric − target| <= rtol · |target|``.
+        Stop at the first run with ``|metric − target| <= rtol·|target|`` (for a target of 0:
+        ``rtol`` times the larger ``|metric|`` at the range's ends).
     progress : callable(evaluations, value, metric), optional
         Called after every simulation.
 
     Raises
     ------
     DtclabInputError
-        An unknown metric or key, a key that is not numeric, a value of the range the key does not
-        allow (the message gives the allowed range), or a range whose ends do not bracket the target.
+        An unknown metric or key, a key that is not continuous, a value of the range the key does
+        not allow (the message gives the allowed range), or a range whose ends do not bracket the
+        target.
     """
     from scipy.optimize import brentq  # (not at import: scipy.optimize costs every dtclab process ~0.1 s)
 
-    lo, hi = _check_request(metric, target, bounds, rtol)
+    lo, hi = _check_request(key, metric, target, bounds, rtol)
     sc0 = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
     doc = sc0.model_dump()
     ends = [validate_document(with_overrides(doc, {key: v})) for v in (lo, hi)]  # named-key errors
@@ -141,7 +174,6 @@ def tune(scenario: "Scenario | dict | str | None", key: str, bounds: "tuple[floa
         raise DtclabInputError(key, "is not a continuous numeric scenario key that can be tuned "
                                f"(set to {lo:g}, it reads {got!r})")
     evaluations: list[tuple[float, float]] = []
-    tol = rtol * abs(target)
 
     def run(value: float, sc: "Scenario | None" = None) -> float:
         if sc is None:
@@ -155,13 +187,24 @@ def tune(scenario: "Scenario | dict | str | None", key: str, bounds: "tuple[floa
             progress(len(evaluations), value, float(m))
         return float(m) - target
 
+    def outcome(tol: float, stop: str) -> Tuning:
+        value, achieved = min(evaluations, key=lambda e: abs(e[1] - target))
+        within = abs(achieved - target) <= tol
+        return Tuning(key=key, metric=metric, target=float(target), rtol=float(rtol), tolerance=tol, value=value,
+                      achieved=achieved, within_tolerance=within, stop="tolerance" if within else stop,
+                      scenario=validate_document(with_overrides(doc, {key: value})), evaluations=tuple(evaluations))
+
     f_lo = run(lo, ends[0])
-    f_hi = None if abs(f_lo) <= tol else run(hi, ends[1])
-    if f_hi is not None and abs(f_hi) > tol and (f_lo > 0) == (f_hi > 0):
+    if target != 0.0 and abs(f_lo) <= rtol * abs(target):
+        return outcome(rtol * abs(target), "tolerance")
+    f_hi = run(hi, ends[1])
+    tol = rtol * (abs(target) if target != 0.0 else max(abs(f_lo), abs(f_hi)))
+    if abs(f_lo) <= tol or abs(f_hi) <= tol:
+        return outcome(tol, "tolerance")
+    if (f_lo > 0) == (f_hi > 0):
         raise DtclabInputError(
             "--target", f"{metric} is {evaluations[0][1]:.6g} at {key} = {lo:g} and {evaluations[1][1]:.6g} at "
             f"{hi:g}: the target {target:g} is not between them; widen --range or change the target")
-
     known = {lo: f_lo, hi: f_hi}
 
     def f(value: float) -> float:
@@ -172,12 +215,8 @@ def tune(scenario: "Scenario | dict | str | None", key: str, bounds: "tuple[floa
             raise _Reached
         return r
 
-    if f_hi is not None and abs(f_hi) > tol:
-        try:
-            brentq(f, lo, hi, xtol=XTOL * (hi - lo), maxiter=MAX_EVALUATIONS, disp=False)
-        except _Reached:
-            pass
-    value, achieved = min(evaluations, key=lambda e: abs(e[1] - target))
-    return Tuning(key=key, metric=metric, target=float(target), rtol=float(rtol), value=value, achieved=achieved,
-                  within_tolerance=abs(achieved - target) <= tol,
-                  scenario=validate_document(with_overrides(doc, {key: value})), evaluations=tuple(evaluations))
+    try:
+        _, info = brentq(f, lo, hi, xtol=XTOL * (hi - lo), maxiter=MAX_EVALUATIONS, full_output=True, disp=False)
+    except _Reached:
+        return outcome(tol, "tolerance")
+    return outcome(tol, "bracket" if info.converged else "iterations")
