@@ -43,29 +43,18 @@ def _textbook(m, omega_e, dt):
 
 
 @numba.njit(cache=True)
-def _loop_textbook(m, omega_e, dts):
-    acc = 0j
-    for dt in dts:
-        p = _textbook(m, omega_e, dt)
-        acc += p[0] + p[3]
-    return acc
-
-
-@numba.njit(cache=True)
-def _loop_transition(m, omega_e, dts):
-    acc = 0j
-    for dt in dts:
-        p = transition(m, omega_e, dt)
-        acc += p[0] + p[3]
-    return acc
-
-
-@numba.njit(cache=True)
-def _loop_from_modes(m, omega_e, dts):
+def _loop(m, omega_e, dts, how: int):
+    """Σ trace(e^{A dt}) over ``dts``: 0 textbook, 1 ``transition``, 2 ``transition_from`` with the
+    modes computed once."""
     acc = 0j
     md = modes(m, omega_e)
     for dt in dts:
-        p = transition_from(m, md, dt)
+        if how == 0:
+            p = _textbook(m, omega_e, dt)
+        elif how == 1:
+            p = transition(m, omega_e, dt)
+        else:
+            p = transition_from(m, md, dt)
         acc += p[0] + p[3]
     return acc
 
@@ -102,14 +91,13 @@ def main() -> None:
     m = machine_preset("kaboli2008").model()
     dts = np.random.default_rng(1).uniform(0.0, 133e-6, 200_000)
     omega_e = 2 * np.pi * 43.0
-    for f in (_loop_textbook, _loop_transition, _loop_from_modes):
-        f(m, omega_e, dts[:10])
-    t_ref = _best(lambda: _loop_textbook(m, omega_e, dts), args.repeat) / dts.size
+    for how in range(3):
+        _loop(m, omega_e, dts[:10], how)
+    t_ref = _best(lambda: _loop(m, omega_e, dts, 0), args.repeat) / dts.size
     print("part 2: e^{A dt} on random intervals 0-133 us, best of", args.repeat)
     print(f"  textbook exp/cosh/sinh (reference): {t_ref * 1e9:6.1f} ns")
-    for name, f in (("transition (modes each call)", _loop_transition),
-                    ("transition_from (modes once) ", _loop_from_modes)):
-        t = _best(lambda f=f: f(m, omega_e, dts), args.repeat) / dts.size
+    for name, how in (("transition (modes each call)", 1), ("transition_from (modes once) ", 2)):
+        t = _best(lambda how=how: _loop(m, omega_e, dts, how), args.repeat) / dts.size
         print(f"  {name}      : {t * 1e9:6.1f} ns  ({t_ref / t:4.2f}x faster)")
 
 
