@@ -332,6 +332,14 @@ def parse_override(item: str) -> tuple[str, Any]:
     return key, value
 
 
+def dotted_get(doc: dict, key: str) -> Any:
+    """The value at a dotted key of a document (``"control.kind"``), or None where it is absent."""
+    node: Any = doc
+    for part in key.split("."):
+        node = node.get(part) if isinstance(node, dict) else None
+    return node
+
+
 def with_overrides(doc: dict, overrides: "dict[str, Any]") -> dict:
     """A copy of ``doc`` with dotted keys set (``{"control.kind": "shyu"}``), tables created as needed.
 

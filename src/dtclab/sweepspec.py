@@ -35,7 +35,7 @@ from typing import Any
 import tomli_w
 
 from .errors import DtclabInputError, one_line
-from .scenario import Scenario, _drop_none, validate_document, with_overrides
+from .scenario import Scenario, _drop_none, dotted_get, validate_document, with_overrides
 
 #: Most points one sweep may hold.
 MAX_POINTS = 1_000_000
@@ -98,13 +98,6 @@ def _digest(obj: Any) -> str:
 def point_scenario(base: dict, overrides: dict) -> Scenario:
     """The validated scenario of the base with one point's dotted-key overrides."""
     return validate_document(with_overrides(base, overrides))
-
-
-def _dotted_get(doc: dict, key: str) -> Any:
-    node: Any = doc
-    for part in key.split("."):
-        node = node.get(part) if isinstance(node, dict) else None
-    return node
 
 
 def _rename(exc: DtclabInputError, where: dict[str, str], index: int, overrides: dict) -> DtclabInputError:
@@ -184,7 +177,7 @@ def load_sweep(source: "str | Path | dict") -> Sweep:
                                    f"points {seen[key]} and {i} are the same run: remove the duplicate value")
         seen[key] = i
         dump = sc.model_dump()
-        points.append(Point(i, ov, key, {k: ov[k] if k in ov else _dotted_get(dump, k) for k in swept},
+        points.append(Point(i, ov, key, {k: ov[k] if k in ov else dotted_get(dump, k) for k in swept},
                             sc.n_periods))
     source = {"axes": doc["axes"]} if "axes" in doc else {"points": doc["points"]}
     return Sweep(base=base_doc, points=tuple(points), swept_keys=swept, source=source)

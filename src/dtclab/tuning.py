@@ -25,7 +25,7 @@ from typing import Callable, Optional
 
 from .errors import DtclabInputError
 from .metrics import METRIC_KEYS
-from .scenario import Scenario, load_scenario, validate_document, with_overrides
+from .scenario import Scenario, dotted_get, load_scenario, validate_document, with_overrides
 from .simulation import simulate
 
 #: Brent iterations at most (one simulation each, after the two ends).
@@ -127,13 +127,6 @@ def _check_request(key: str, metric: str, target: float, bounds: tuple, rtol: fl
     return lo, hi
 
 
-def _value_at(doc: dict, key: str):
-    node = doc
-    for part in key.split("."):
-        node = node.get(part) if isinstance(node, dict) else None
-    return node
-
-
 def tune(scenario: "Scenario | dict | str | None", key: str, bounds: "tuple[float, float]", metric: str, target: float,
          rtol: float = 0.01, progress: Optional[TuneProgress] = None) -> Tuning:
     """Find the value of ``key`` in ``bounds`` at which ``metric`` equals ``target``.
@@ -169,7 +162,7 @@ def tune(scenario: "Scenario | dict | str | None", key: str, bounds: "tuple[floa
     sc0 = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
     doc = sc0.model_dump()
     ends = [validate_document(with_overrides(doc, {key: v})) for v in (lo, hi)]  # named-key errors
-    got = _value_at(ends[0].model_dump(), key)
+    got = dotted_get(ends[0].model_dump(), key)
     if isinstance(got, (bool, int)) or not isinstance(got, float) or got != lo:
         raise DtclabInputError(key, "is not a continuous numeric scenario key that can be tuned "
                                f"(set to {lo:g}, it reads {got!r})")
