@@ -18,9 +18,9 @@ import numpy as np
 import dtclab
 from dtclab.control.builtin import control_params, new_plans, new_samples
 from dtclab.control.dispatch import controller_step
-from dtclab.inverter import resolve_state, state_voltage
-from dtclab.records import CONTROLLER_STATE_DTYPE, LOG_DTYPE
-from dtclab.simulation import initial_state
+from dtclab.model.inverter import resolve_state, state_voltage
+from dtclab.common.records import CONTROLLER_STATE_DTYPE, LOG_DTYPE
+from dtclab.engine.simulation import initial_state
 
 
 @numba.njit(cache=True)

@@ -4,7 +4,7 @@ Part 1 times ``compute_points`` (what a sweep worker runs: scenario, engine, met
 points of ``bench_sweep.py`` (0.2 s runs, 0.1 s settle), per controller kind, and prints the
 cost per point and per simulated period, with the ratio to conventional DTC.
 
-Part 2 times the transition matrix ``e^{A dt}`` (:func:`dtclab.propagation.transition_from`,
+Part 2 times the transition matrix ``e^{A dt}`` (:func:`dtclab.model.propagation.transition_from`,
 one or two complex exponentials) against the textbook Cayley–Hamilton evaluation with
 ``exp``, ``cosh`` and ``sinh`` written here as the reference, on the same random intervals.
 
@@ -20,10 +20,10 @@ import time
 import numba
 import numpy as np
 
-from dtclab.machine import machine_preset
-from dtclab.propagation import modes, transition, transition_from
-from dtclab.sweep import _warm_up, compute_points
-from dtclab.sweepspec import load_sweep
+from dtclab.model.machine import machine_preset
+from dtclab.model.propagation import modes, transition, transition_from
+from dtclab.runs.sweep import _warm_up, compute_points
+from dtclab.input.sweepspec import load_sweep
 
 KINDS = ("conventional", "predictive", "kang_sul", "shyu")
 

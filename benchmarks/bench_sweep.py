@@ -27,8 +27,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from dtclab.sweep import _warm_up, compute_points, run_sweep
-from dtclab.sweepspec import load_sweep
+from dtclab.runs.sweep import _warm_up, compute_points, run_sweep
+from dtclab.input.sweepspec import load_sweep
 
 
 def _bare(base: dict, items: list, processes: int) -> float:

@@ -14,8 +14,8 @@ import cmath
 import math
 
 import dtclab
-from dtclab.machine import MachineParams
-from dtclab.propagation import propagate, torque
+from dtclab.model.machine import MachineParams
+from dtclab.model.propagation import propagate, torque
 
 
 class FiniteSetMPC:

@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from dtclab.cli import app
-from dtclab.metrics import METRIC_KEYS
+from dtclab.edge.cli import app
+from dtclab.engine.metrics import METRIC_KEYS
 
 runner = CliRunner()
 
@@ -53,7 +53,7 @@ def test_run_with_a_scenario_file(tmp_path):
 ])
 def test_bad_input_is_one_line_exit_2_and_no_output(tmp_path, args, key):
     out = tmp_path / "never"
-    res = subprocess.run([sys.executable, "-m", "dtclab.cli", "run", *args, "--out", str(out)],
+    res = subprocess.run([sys.executable, "-m", "dtclab", "run", *args, "--out", str(out)],
                          capture_output=True, text=True)
     assert res.returncode == 2
     lines = [ln for ln in res.stderr.strip().splitlines() if ln.strip()]
@@ -67,7 +67,7 @@ def test_run_never_overwrites_a_directory_it_did_not_write(tmp_path):
     precious = tmp_path / "thesis"
     precious.mkdir()
     (precious / "thesis.tex").write_text("years of work")
-    res = subprocess.run([sys.executable, "-m", "dtclab.cli", "run", "--out", str(precious)], capture_output=True,
+    res = subprocess.run([sys.executable, "-m", "dtclab", "run", "--out", str(precious)], capture_output=True,
                          text=True)
     assert res.returncode == 2 and "--out" in res.stderr and "Traceback" not in res.stderr
     assert (precious / "thesis.tex").read_text() == "years of work"
@@ -81,7 +81,7 @@ def test_run_never_overwrites_a_directory_it_did_not_write(tmp_path):
 
 @pytest.mark.parametrize("args", [["sweep", "x.toml", "--workers", "-1"], ["sweep"], ["run", "--bogus"]])
 def test_usage_errors_are_one_line_exit_2(args):
-    res = subprocess.run([sys.executable, "-m", "dtclab.cli", *args], capture_output=True, text=True)
+    res = subprocess.run([sys.executable, "-m", "dtclab", *args], capture_output=True, text=True)
     assert res.returncode == 2
     lines = [ln for ln in res.stderr.splitlines() if ln.strip()]
     assert len(lines) == 1 and lines[0].startswith("error:"), res.stderr

@@ -11,10 +11,10 @@ import dtclab
 from dtclab.control.duty import deadbeat_on_time
 from dtclab.control.slopes import torque_slopes
 from dtclab.control.tables import active_vector
-from dtclab.inverter import sector, vector_voltage
-from dtclab.machine import machine_preset
-from dtclab.propagation import propagate, torque
-from dtclab.steady import steady_state
+from dtclab.model.inverter import sector, vector_voltage
+from dtclab.model.machine import machine_preset
+from dtclab.model.propagation import propagate, torque
+from dtclab.model.steady import steady_state
 
 
 @pytest.mark.parametrize("name", ["shyu2010-0.37kW", "shyu2010-4kW", "kaboli2008"])

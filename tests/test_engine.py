@@ -10,8 +10,8 @@ from scipy.integrate import solve_ivp
 
 import dtclab
 from dtclab.control import BuiltinController, control_params
-from dtclab.inverter import STATE_OF_VECTOR, resolve_state
-from dtclab.simulation import initial_state
+from dtclab.model.inverter import STATE_OF_VECTOR, resolve_state
+from dtclab.engine.simulation import initial_state
 
 TS = 100e-6
 
@@ -151,7 +151,7 @@ def test_mechanics_against_solve_ivp():
         dw = (te - 6.0 - p.B * w) / p.J
         return [dps.real, dps.imag, dpr.real, dpr.imag, dw]
 
-    from dtclab.inverter import state_voltage
+    from dtclab.model.inverter import state_voltage
     y = [seg["psi_s"][0].real, seg["psi_s"][0].imag, seg["psi_r"][0].real, seg["psi_r"][0].imag,
          300.0 * 2 * math.pi / 60]
     for r in seg:

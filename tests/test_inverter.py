@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from dtclab.control.tables import active_vector, table_vector
-from dtclab.inverter import (
+from dtclab.model.inverter import (
     commutations,
     resolve_state,
     sector,

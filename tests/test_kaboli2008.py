@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import dtclab
-from dtclab.estimators import extrapolate_current
+from dtclab.control.estimators import extrapolate_current
 from dtclab.studies import kaboli2008
 
 TS = 133e-6

@@ -9,7 +9,7 @@ import pytest
 from scipy.special import roots_legendre
 
 import dtclab
-from dtclab.metrics import mean_angular_speed, metrics_from_samples
+from dtclab.engine.metrics import mean_angular_speed, metrics_from_samples
 
 
 def _nodes(edges, n=4):
@@ -146,8 +146,8 @@ def test_simulated_metrics_match_brute_force_integration(kind, delay):
 def test_commutations_and_reference_at_nodes_count_as_defined():
     """Leg commutations in a half-open window (bits that differ between consecutive switching
     states) and the piecewise-constant reference at node times, against direct definitions."""
-    from dtclab.metrics import reference_at, window_commutations
-    from dtclab.records import SEGMENT_DTYPE
+    from dtclab.engine.metrics import reference_at, window_commutations
+    from dtclab.common.records import SEGMENT_DTYPE
 
     rng = np.random.default_rng(7)
     seg = np.zeros(400, SEGMENT_DTYPE)

@@ -11,9 +11,9 @@ from scipy.integrate import solve_ivp
 from scipy.special import roots_legendre
 
 import dtclab
-from dtclab.inverter import state_voltage
-from dtclab.machine import machine_preset, preset_names, rpm_to_rad_s
-from dtclab.propagation import propagate, rotor_current, stator_current, torque
+from dtclab.model.inverter import state_voltage
+from dtclab.model.machine import machine_preset, preset_names, rpm_to_rad_s
+from dtclab.model.propagation import propagate, rotor_current, stator_current, torque
 
 DATA = Path(__file__).parent / "data"
 
@@ -181,7 +181,7 @@ def test_transition_exact_with_coincident_eigenvalues():
     m = params.model()
     omega_e = 2 * math.sqrt(m.a12 * m.a21)
     from scipy.linalg import expm
-    from dtclab.propagation import transition
+    from dtclab.model.propagation import transition
 
     A = np.array([[m.a11, m.a12], [m.a21, m.a22 + 1j * omega_e]])
     ev = np.linalg.eigvals(A)
@@ -197,7 +197,7 @@ def test_transition_matches_expm_on_both_sides_of_its_series_switch(preset):
     switch between the series and the two-exponential evaluation, forwards and backwards."""
     from scipy.linalg import expm
 
-    from dtclab.propagation import modes, transition, transition_from
+    from dtclab.model.propagation import modes, transition, transition_from
 
     m = dtclab.machine_preset(preset).model()
     for omega_e in (-2000.0, -314.0, 0.0, 50.0, 314.0, 3000.0):

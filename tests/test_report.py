@@ -8,12 +8,12 @@ from pathlib import Path
 
 import pytest
 
-from dtclab.errors import DtclabInputError
-from dtclab.report import write_report
-from dtclab.runner import run_to_directory
-from dtclab.scenario import load_scenario
-from dtclab.sweep import run_sweep
-from dtclab.sweepspec import load_sweep
+from dtclab.common.errors import DtclabInputError
+from dtclab.edge.report import write_report
+from dtclab.edge.runner import run_to_directory
+from dtclab.input.scenario import load_scenario
+from dtclab.runs.sweep import run_sweep
+from dtclab.input.sweepspec import load_sweep
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 if CHROMIUM is None and os.environ.get("DTCLAB_REQUIRE_BROWSER") != "1":
@@ -109,7 +109,7 @@ def test_report_of_a_sweep_with_a_list_valued_axis(tmp_path):
 
 
 def test_report_explains_an_unfinished_sweep(tmp_path):
-    from dtclab.store import Store
+    from dtclab.runs.store import Store
 
     sw = load_sweep({"base": {"operation": {"duration": 0.03, "settle": 0.02}},
                      "axes": {"control.kind": ["conventional", "predictive"]}})

@@ -9,8 +9,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import dtclab
-from dtclab.errors import DtclabInputError
-from dtclab.scenario import load_scenario, parse_override
+from dtclab.common.errors import DtclabInputError
+from dtclab.input.scenario import load_scenario, parse_override
 
 
 @pytest.mark.parametrize(
@@ -136,7 +136,7 @@ def test_error_survives_pickling_and_stays_on_one_line():
 
 
 def test_derived_values_follow_a_replaced_section():
-    from dtclab.scenario import MachineSection
+    from dtclab.input.scenario import MachineSection
 
     sc = load_scenario()
     assert sc.plant_machine().name == "kaboli2008"

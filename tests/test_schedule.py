@@ -8,8 +8,8 @@ import heapq
 
 import pytest
 
-from dtclab.schedule import CHUNK_PERIODS, MAX_CHUNK, Schedule
-from dtclab.sweepspec import Point
+from dtclab.runs.schedule import CHUNK_PERIODS, MAX_CHUNK, Schedule
+from dtclab.input.sweepspec import Point
 
 
 def _points(kinds: list[str], periods: list[int]) -> list[Point]:

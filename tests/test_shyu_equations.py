@@ -109,7 +109,7 @@ def test_eqs5_6_torque_slopes_sign_of_the_resistive_term():
     assert sp.simplify(sp.expand(dT - printed)) != 0
     # and the code implements the corrected form (k = the machine's torque constant)
     from dtclab.control.slopes import torque_slopes
-    from dtclab.machine import machine_preset
+    from dtclab.model.machine import machine_preset
 
     p = machine_preset("shyu2010-4kW")
     m = p.model()

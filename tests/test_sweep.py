@@ -14,10 +14,10 @@ import pyarrow.parquet as pq
 import pytest
 
 import dtclab
-from dtclab.errors import DtclabInputError
-from dtclab.metrics import METRIC_KEYS
-from dtclab.sweep import run_sweep
-from dtclab.sweepspec import load_sweep
+from dtclab.common.errors import DtclabInputError
+from dtclab.engine.metrics import METRIC_KEYS
+from dtclab.runs.sweep import run_sweep
+from dtclab.input.sweepspec import load_sweep
 
 BASE = {"operation": {"duration": 0.03, "settle": 0.02}, "output": {"dt": 1e-6}}
 
@@ -158,7 +158,7 @@ def _sweep_cli(tmp_path: Path) -> tuple[list, Path, Path]:
     sweep_file.write_text(f'[base]\noperation.duration = 3.0\noperation.settle = 0.1\ncontrol.kind = "predictive"\n'
                           f'[axes]\n"operation.speed_rpm" = {speeds}\n')
     out = tmp_path / "out"
-    return [sys.executable, "-m", "dtclab.cli", "sweep", str(sweep_file), "--out", str(out), "--workers", "2"], \
+    return [sys.executable, "-m", "dtclab", "sweep", str(sweep_file), "--out", str(out), "--workers", "2"], \
         sweep_file, out
 
 
@@ -185,7 +185,7 @@ def test_sigkill_mid_sweep_then_resume_loses_and_duplicates_nothing(tmp_path):
 def test_cli_sweep_errors_are_one_line_exit_2(tmp_path):
     bad = tmp_path / "bad.toml"
     bad.write_text('[base]\n[axes]\n"operation.speed_rpm" = []\n')
-    res = subprocess.run([sys.executable, "-m", "dtclab.cli", "sweep", str(bad), "--out", str(tmp_path / "o")],
+    res = subprocess.run([sys.executable, "-m", "dtclab", "sweep", str(bad), "--out", str(tmp_path / "o")],
                          capture_output=True, text=True)
     assert res.returncode == 2
     lines = [ln for ln in res.stderr.splitlines() if ln.strip()]
@@ -258,7 +258,7 @@ def test_a_store_of_another_layout_is_refused(tmp_path):
 
 
 def test_a_second_sweep_on_the_same_directory_is_refused_while_one_runs(tmp_path):
-    from dtclab.store import Store
+    from dtclab.runs.store import Store
 
     sw = load_sweep(_doc())
     with Store(tmp_path / "s", sw.fingerprint):
@@ -353,7 +353,7 @@ def test_a_killed_worker_is_a_one_line_error_that_keeps_the_stored_points(tmp_pa
 def test_a_dead_workers_cause_is_its_own_signal_not_the_sigterm_the_pool_sends_the_others():
     from types import SimpleNamespace
 
-    from dtclab.sweep import _LocalWorkers
+    from dtclab.runs.sweep import _LocalWorkers
 
     def death(*codes):
         workers = _LocalWorkers.__new__(_LocalWorkers)
@@ -367,7 +367,7 @@ def test_a_dead_workers_cause_is_its_own_signal_not_the_sigterm_the_pool_sends_t
 
 
 def test_a_failed_write_keeps_the_old_file_and_leaves_no_partial_and_results_are_not_private(tmp_path):
-    from dtclab.outdir import atomic_directory, atomic_file
+    from dtclab.common.outdir import atomic_directory, atomic_file
 
     target = tmp_path / "results.parquet"
     target.write_text("old")
@@ -389,7 +389,7 @@ def test_a_failed_write_keeps_the_old_file_and_leaves_no_partial_and_results_are
 
 
 def test_no_workers_start_when_nothing_is_left_or_the_store_is_another_sweeps(tmp_path, monkeypatch):
-    import dtclab.sweep as sweep_module
+    import dtclab.runs.sweep as sweep_module
 
     sw = load_sweep(_doc())
     run_sweep(sw, tmp_path / "s", workers=2)

@@ -10,9 +10,9 @@ import sys
 import pytest
 
 import dtclab
-from dtclab.errors import DtclabInputError
-from dtclab.steady import steady_state
-from dtclab.tuning import tune
+from dtclab.common.errors import DtclabInputError
+from dtclab.model.steady import steady_state
+from dtclab.runs.tuning import tune
 
 SHORT = {"operation.duration": 0.25, "operation.settle": 0.1}
 
@@ -44,7 +44,7 @@ def test_the_speed_tuned_for_a_stator_frequency_is_the_equivalent_circuits():
 def test_a_search_that_meets_no_tolerance_ends_at_the_jump_with_the_closest_run():
     """Switching frequency is a count: between two bands it jumps, so a tolerance of 1e-9 is never
     met; the search narrows the bracket around a jump across the target and returns the closest run."""
-    from dtclab.tuning import XTOL
+    from dtclab.runs.tuning import XTOL
 
     sc = dtclab.load_scenario(None, {"operation.speed_rpm": 100.0, **SHORT})
     ends = [dtclab.simulate(sc.model_copy(update={"control": sc.control.model_copy(update={"torque_band": b})}))
@@ -113,7 +113,7 @@ def test_the_tolerance_must_be_a_fraction_and_numpy_numbers_are_numbers():
 
 def test_the_command_writes_the_tuned_run_and_its_search(tmp_path):
     out = tmp_path / "tuned"
-    cmd = [sys.executable, "-m", "dtclab.cli", "tune", "--set", "operation.duration=0.25", "--vary",
+    cmd = [sys.executable, "-m", "dtclab", "tune", "--set", "operation.duration=0.25", "--vary",
            "operation.speed_rpm", "--range", "100", "1400", "--target", "stator_frequency_hz=30", "--out", str(out)]
     res = subprocess.run(cmd, capture_output=True, text=True)
     assert res.returncode == 0, res.stderr
@@ -122,7 +122,7 @@ def test_the_command_writes_the_tuned_run_and_its_search(tmp_path):
     assert dtclab.load_scenario(out / "scenario.toml").operation.speed_rpm == t["value"]
     assert {"metrics.json", "waveforms.npz", "torque.png", "tune.png"} <= {p.name for p in out.iterdir()}
     assert f"operation.speed_rpm = {t['value']:.6g}" in res.stdout and f"after {len(t['evaluations'])} runs" in res.stdout
-    from dtclab.report import render_report
+    from dtclab.edge.report import render_report
 
     kind, page = render_report(out)
     assert kind == "run" and "Tuning of operation.speed_rpm" in page and page.count("<img") == 2

@@ -1,13 +1,13 @@
 """dtclab: simulate, compare and tune direct torque control of induction-motor drives."""
 
 from .control import BuiltinController, Controller, Measurement
-from .errors import DtclabInputError, DtclabRunError
-from .machine import MachineParams, machine_preset, preset_names
-from .openloop import OpenLoopResult, simulate_voltage
-from .result import Result, Waveforms
-from .scenario import Scenario, load_scenario
-from .simulation import simulate
-from .tuning import Tuning, tune
+from .common.errors import DtclabInputError, DtclabRunError
+from .model.machine import MachineParams, machine_preset, preset_names
+from .engine.openloop import OpenLoopResult, simulate_voltage
+from .engine.result import Result, Waveforms
+from .input.scenario import Scenario, load_scenario
+from .engine.simulation import simulate
+from .runs.tuning import Tuning, tune
 
 __version__ = "0.1.0"
 

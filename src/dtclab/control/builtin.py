@@ -1,6 +1,6 @@
 """The built-in controllers as objects: parameters from a scenario, and the plain-Python protocol.
 
-The compiled engine runs built-in controllers directly (:func:`dtclab.engine.run_builtin`);
+The compiled engine runs built-in controllers directly (:func:`dtclab.engine.loop.run_builtin`);
 :class:`BuiltinController` also exposes them through :class:`~dtclab.control.protocol.Controller`,
 so the same decision code can be driven by the Python loop a user controller uses.
 """
@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..records import CONTROLLER_STATE_DTYPE, LOG_DTYPE, PLAN_DTYPE, SAMPLES_DTYPE
+from ..common.records import CONTROLLER_STATE_DTYPE, LOG_DTYPE, PLAN_DTYPE, SAMPLES_DTYPE
 from .dispatch import controller_step_at
 from .params import (
     COMPARATOR_CODES,

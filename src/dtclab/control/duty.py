@@ -37,9 +37,9 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from ..estimators import estimate_flux, model_advance, rotor_flux_from, torque_estimate
-from ..inverter import sector as sector_of
-from ..inverter import vector_voltage
+from .estimators import estimate_flux, model_advance, rotor_flux_from, torque_estimate
+from ..model.inverter import sector as sector_of
+from ..model.inverter import vector_voltage
 from .comparators import two_level
 from .hysteresis import log_decision
 from .params import KANG_SUL

@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import numba
 
-from ..estimators import estimate_flux, torque_estimate
-from ..inverter import sector as sector_of
+from .estimators import estimate_flux, torque_estimate
+from ..model.inverter import sector as sector_of
 from .comparators import three_level, two_level
 from .plan import write_single
 from .tables import table_vector

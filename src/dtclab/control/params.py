@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
-from ..machine import ElectricalModel
+from ..model.machine import ElectricalModel
 
 # Controller kinds (scenario ``control.kind``).
 CONVENTIONAL = 0

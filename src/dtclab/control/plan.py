@@ -1,8 +1,8 @@
 """Switching plans: what a controller outputs for one period.
 
-A plan is up to :data:`~dtclab.records.MAX_PLAN_SEGMENTS` ``(vector index, duration)`` segments
+A plan is up to :data:`~dtclab.common.records.MAX_PLAN_SEGMENTS` ``(vector index, duration)`` segments
 that fill the period exactly (DESIGN.md §2). Vector index 0 is "a zero vector": the inverter picks
-000 or 111. Plans are records of :data:`~dtclab.records.PLAN_DTYPE`, one per period.
+000 or 111. Plans are records of :data:`~dtclab.common.records.PLAN_DTYPE`, one per period.
 """
 
 from __future__ import annotations

@@ -2,7 +2,7 @@
 
 Two current samples per period, at ``t_k + t_m1`` and ``t_k + t_m2``, give the current slope; the
 current is extrapolated linearly to ``t_{k+1}`` (eq. 13, corrected in
-:func:`~dtclab.estimators.extrapolate_current`), the flux estimate is advanced to ``t_{k+1}`` with
+:func:`~dtclab.control.estimators.extrapolate_current`), the flux estimate is advanced to ``t_{k+1}`` with
 the known applied voltage, and the torque at ``t_{k+1}`` is predicted from both. The comparators
 and the switching table are those of conventional DTC; the vector applies at ``t_{k+1}`` — the
 instant the prediction is made for — which removes the one-period delay without any machine
@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import numba
 
-from ..estimators import (
+from .estimators import (
     estimate_flux,
     extrapolate_current,
     model_advance,
@@ -33,7 +33,7 @@ from ..estimators import (
     torque_estimate,
     plan_volt_seconds,
 )
-from ..propagation import stator_current
+from ..model.propagation import stator_current
 from .hysteresis import decide, log_decision
 from .plan import write_single
 

@@ -1,7 +1,7 @@
 """Torque slopes under an active and a zero vector (Shyu et al. 2010 eqs. 5–6, corrected).
 
 From ``T = k_T Im(ψ_s conj ψ_r)``, ``k_T = 1.5 pp Lm/(σ Ls Lr)`` and the model of
-:mod:`dtclab.machine`::
+:mod:`dtclab.model.machine`::
 
     dT/dt = −T (Rs/(σLs) + Rr/(σLr)) + k_T Im(u conj ψ_r) − ω_e k_T Re(ψ_s conj ψ_r)
 

@@ -21,7 +21,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from ..inverter import wrap_vector
+from ..model.inverter import wrap_vector
 
 STRATEGIES = ("A", "B", "C", "D")
 _Z = 99  # marker: zero vector

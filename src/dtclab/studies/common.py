@@ -6,10 +6,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Iterable, Optional, Sequence
 
-from ..outdir import atomic_directory, check_replaceable, write_json
-from ..result import Result
-from ..scenario import Scenario, load_scenario
-from ..simulation import simulate
+from ..common.outdir import atomic_directory, check_replaceable, write_json
+from ..engine.result import Result
+from ..input.scenario import Scenario, load_scenario
+from ..engine.simulation import simulate
 
 #: Progress callback of a study: (runs done, runs total).
 StudyProgress = Callable[[int, int], None]

@@ -10,8 +10,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from ..plots import torque_axes  # noqa: E402
-from ..result import Result  # noqa: E402
+from ..figures.plots import torque_axes  # noqa: E402
+from ..engine.result import Result  # noqa: E402
 
 
 def fig7(res: Result, path: "str | Path", periods: int = 10) -> None:

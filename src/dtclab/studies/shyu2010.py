@@ -15,7 +15,7 @@ from typing import Optional
 import numpy as np
 
 from ..control.duty import eq22_mean_square
-from ..result import Result
+from ..engine.result import Result
 from .common import Batch, StudyProgress, markdown_table, run_study
 from .shyu2010_figures import fig5, fig_transient, fig_torque_error
 

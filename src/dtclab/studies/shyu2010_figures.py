@@ -10,7 +10,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from ..result import Result  # noqa: E402
+from ..engine.result import Result  # noqa: E402
 
 _NAMES = {"kang_sul": "minimum ripple DTC [Kang–Sul]", "shyu": "global minimum DTC [Shyu]"}
 

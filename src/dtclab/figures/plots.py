@@ -10,7 +10,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .result import Result  # noqa: E402
+from ..engine.result import Result  # noqa: E402
 
 #: Periods shown by default in the torque figure.
 DEFAULT_PERIODS = 30
@@ -71,7 +71,7 @@ def torque_figure(result: Result, path: "str | Path", periods: int = DEFAULT_PER
 
 
 def tune_figure(tuning, path: "str | Path") -> Path:
-    """Write the search of :func:`dtclab.tuning.tune` to ``path``: the metric at every value tried
+    """Write the search of :func:`dtclab.runs.tuning.tune` to ``path``: the metric at every value tried
     (numbered in order), the target with its tolerance, and the value found."""
     fig, ax = plt.subplots(figsize=(7, 4.2))
     values = np.array([v for v, _ in tuning.evaluations])

@@ -1,9 +1,9 @@
-"""The simulation: scenario → (plant, inverter, controller) → engine → :class:`~dtclab.result.Result`.
+"""The simulation: scenario → (plant, inverter, controller) → engine → :class:`~dtclab.engine.result.Result`.
 
 ``simulate(scenario)`` runs a built-in controller entirely in compiled code
-(:func:`dtclab.engine.run_builtin`); ``simulate(scenario, controller=obj)`` runs any object that
+(:func:`dtclab.engine.loop.run_builtin`); ``simulate(scenario, controller=obj)`` runs any object that
 follows :class:`~dtclab.control.protocol.Controller` through a Python period loop that calls the
-same compiled plant code (:func:`dtclab.engine.execute_period`) — slower, identical physics.
+same compiled plant code (:func:`dtclab.engine.loop.execute_period`) — slower, identical physics.
 """
 
 from __future__ import annotations
@@ -13,20 +13,20 @@ from typing import Any, Callable, Optional
 
 import numpy as np
 
-from .control.builtin import control_params, new_plans, new_samples
-from .control.protocol import Controller, Measurement
-from .engine import execute_period_at, run_builtin, speed_cache, take_samples_at
-from .errors import DtclabInputError
-from .machine import rpm_to_rad_s
-from .mechanics import MechanicalParams
+from ..control.builtin import control_params, new_plans, new_samples
+from ..control.protocol import Controller, Measurement
+from .loop import execute_period_at, run_builtin, speed_cache, take_samples_at
+from ..common.errors import DtclabInputError
+from ..model.machine import rpm_to_rad_s
+from ..model.mechanics import MechanicalParams
 from .metrics import compute_metrics
-from .propagation import stator_current
-from .propagation import torque as plant_torque
-from .records import CONTROLLER_STATE_DTYPE, LOG_DTYPE, MAX_PLAN_SEGMENTS, PLANT_STATE_DTYPE, SEGMENT_DTYPE
+from ..model.propagation import stator_current
+from ..model.propagation import torque as plant_torque
+from ..common.records import CONTROLLER_STATE_DTYPE, LOG_DTYPE, MAX_PLAN_SEGMENTS, PLANT_STATE_DTYPE, SEGMENT_DTYPE
 from .result import Result, Waveforms
-from .scenario import Scenario, load_scenario
-from .sensing import IDEAL_SENSORS, SensorParams, seed_noise
-from .steady import steady_state
+from ..input.scenario import Scenario, load_scenario
+from ..model.sensing import IDEAL_SENSORS, SensorParams, seed_noise
+from ..model.steady import steady_state
 from .trajectory import evaluate_at
 
 #: Periods per compiled call; between calls the progress callback is told how far the run is.
@@ -184,7 +184,7 @@ def simulate(scenario: "Scenario | dict | str | None" = None, controller: Option
     Parameters
     ----------
     scenario : Scenario, dict, path or None
-        A validated scenario, a document / TOML path for :func:`~dtclab.scenario.load_scenario`,
+        A validated scenario, a document / TOML path for :func:`~dtclab.input.scenario.load_scenario`,
         or None for the embedded default (Kaboli's 5.5 kW machine, conventional DTC, 1300 rpm).
     controller : Controller, optional
         A plain-Python controller to use instead of the built-in ``control.kind``.

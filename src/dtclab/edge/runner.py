@@ -5,12 +5,12 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Optional
 
-from .outdir import atomic_directory, check_replaceable, write_json
-from .plots import torque_figure, tune_figure
-from .result import Result
-from .scenario import Scenario
-from .simulation import ProgressFn, simulate
-from .tuning import Tuning
+from ..common.outdir import atomic_directory, check_replaceable, write_json
+from ..figures.plots import torque_figure, tune_figure
+from ..engine.result import Result
+from ..input.scenario import Scenario
+from ..engine.simulation import ProgressFn, simulate
+from ..runs.tuning import Tuning
 
 
 def write_run(result: Result, directory: Path) -> None:

@@ -22,7 +22,7 @@ from functools import cache
 from importlib import resources
 from typing import NamedTuple
 
-from .errors import DtclabInputError
+from ..common.errors import DtclabInputError
 
 #: Names of the circuit parameters that mismatch studies may scale.
 SCALABLE = ("Rs", "Rr", "Ls", "Lr", "Lm")

@@ -20,8 +20,8 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from .inverter import vector_voltage
-from .propagation import equilibrium_gain, modes, step, transition_from
+from ..model.inverter import vector_voltage
+from ..model.propagation import equilibrium_gain, modes, step, transition_from
 
 
 @numba.njit(cache=True)

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 
-from .errors import DtclabInputError
+from ..common.errors import DtclabInputError
 from .machine import MachineParams
 
 

@@ -2,7 +2,7 @@
 
 Each segment record holds the state at its start, its length, the switching state, Vdc and the
 electrical speed used; inside a segment the state is ``x(τ) = x_eq + e^{Aτ}(x_0 − x_eq)``
-(:mod:`dtclab.propagation`). Two evaluations are offered:
+(:mod:`dtclab.model.propagation`). Two evaluations are offered:
 
 * :func:`evaluate_at` — the state at arbitrary sorted times (dense output, figures);
 * :func:`gauss_nodes` — Gauss–Legendre nodes and weights on every segment inside a window, so that
@@ -20,8 +20,8 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from .inverter import state_voltage
-from .propagation import (
+from ..model.inverter import state_voltage
+from ..model.propagation import (
     equilibrium_gain,
     modes,
     stator_current,

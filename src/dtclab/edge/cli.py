@@ -21,14 +21,14 @@ from rich.progress import (
     TimeRemainingColumn,
 )
 
-from .errors import DtclabInputError, DtclabRunError
+from ..common.errors import DtclabInputError, DtclabRunError
 
 try:  # typer >= 0.25 vendors click
     from typer._click.exceptions import NoArgsIsHelpError, UsageError
 except ImportError:  # pragma: no cover - older typer on click
     from click.exceptions import NoArgsIsHelpError, UsageError
-from .outdir import check_replaceable
-from .scenario import load_scenario, parse_override
+from ..common.outdir import check_replaceable
+from ..input.scenario import load_scenario, parse_override
 
 app = typer.Typer(add_completion=False, no_args_is_help=True,
                   help="Simulate, compare and tune direct torque control of induction-motor drives.")
@@ -101,7 +101,7 @@ def tune(
 ) -> None:
     """Find the value of one key at which a metric reaches a target (e.g. the band for a switching frequency)."""
     from .runner import tuning_to_directory
-    from .tuning import tune as search
+    from ..runs.tuning import tune as search
 
     try:
         overrides = dict(parse_override(item) for item in set_)
@@ -134,7 +134,7 @@ def reproduce(
     out: Path = typer.Option(Path("out"), "--out", help="Parent directory; each study writes OUT/<study>/."),
 ) -> None:
     """Reproduce a paper's study: results.json, table.md and figures in OUT/<study>/."""
-    from .studies import STUDIES
+    from ..studies import STUDIES
 
     names = list(STUDIES) if study is None else [study]
     try:
@@ -163,8 +163,8 @@ def sweep(
     scheduler: Optional[str] = typer.Option(None, "--scheduler", help="Dask scheduler address, e.g. tcp://host:8786."),
 ) -> None:
     """Run every point of a sweep; writes OUT/results.parquet. Re-running resumes where it stopped."""
-    from .sweep import run_sweep
-    from .sweepspec import load_sweep
+    from ..runs.sweep import run_sweep
+    from ..input.sweepspec import load_sweep
 
     bar = progress_bar()
     state = {"done": 0, "total": 0}
@@ -217,7 +217,7 @@ def report(directory: Path = typer.Argument(..., help="A run, reproduce or sweep
 @app.command()
 def presets() -> None:
     """List the machine presets: their parameters and where the numbers come from."""
-    from .machine import machine_preset, preset_names, preset_source
+    from ..model.machine import machine_preset, preset_names, preset_source
 
     table = Table(title="machine presets (machine.preset)", title_style="bold")
     table.add_column("preset", no_wrap=True)

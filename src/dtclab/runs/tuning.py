@@ -23,10 +23,10 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Callable, Optional
 
-from .errors import DtclabInputError
-from .metrics import METRIC_KEYS
-from .scenario import Scenario, dotted_get, load_scenario, validate_document, with_overrides
-from .simulation import simulate
+from ..common.errors import DtclabInputError
+from ..engine.metrics import METRIC_KEYS
+from ..input.scenario import Scenario, dotted_get, load_scenario, validate_document, with_overrides
+from ..engine.simulation import simulate
 
 #: Brent iterations at most (one simulation each, after the two ends).
 MAX_EVALUATIONS = 60
@@ -140,7 +140,7 @@ def tune(scenario: "Scenario | dict | str | None", key: str, bounds: "tuple[floa
     bounds : (float, float)
         The range searched, ``LO < HI``; the metric at its ends must bracket the target.
     metric : str
-        One of :data:`dtclab.metrics.METRIC_KEYS`, e.g. ``switching_frequency_hz``.
+        One of :data:`dtclab.engine.metrics.METRIC_KEYS`, e.g. ``switching_frequency_hz``.
     target : float
         The metric's target [its unit].
     rtol : float

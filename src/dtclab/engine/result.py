@@ -7,9 +7,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .machine import MachineParams
-from .propagation import stator_current
-from .propagation import torque as plant_torque
+from ..model.machine import MachineParams
+from ..model.propagation import stator_current
+from ..model.propagation import torque as plant_torque
 from .trajectory import evaluate_at
 
 
@@ -54,7 +54,7 @@ class Result:
     plans : ndarray (PLAN_DTYPE)
         Plan k applied in period k (one more record: the last decision).
     metrics : dict
-        The metrics of :mod:`dtclab.metrics` (SI units; None where undefined).
+        The metrics of :mod:`dtclab.engine.metrics` (SI units; None where undefined).
     dense : Waveforms or None
         Dense output (None when ``output.dt = 0``).
     final_speed : float

@@ -7,9 +7,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import DtclabInputError
-from .machine import MachineParams, resolve_machine, rpm_to_rad_s
-from .propagation import propagate_sequence, stator_current, torque
+from ..common.errors import DtclabInputError
+from ..model.machine import MachineParams, resolve_machine, rpm_to_rad_s
+from ..model.propagation import propagate_sequence, stator_current, torque
 
 
 @dataclass(frozen=True)

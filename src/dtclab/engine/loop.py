@@ -8,19 +8,19 @@ switching state, speed), and the samples are handed to the controller:
 * ``delay = 0`` (ideal): the single sample at ``t_k`` produces plan k, applied at once.
 
 The recorded segments *are* the exact piecewise solution: dense output and metrics are evaluated
-from them afterwards (:mod:`dtclab.trajectory`), so the hot loop does nothing else. Per-period
-functions take records, not arrays (see :mod:`dtclab.records`).
+from them afterwards (:mod:`dtclab.engine.trajectory`), so the hot loop does nothing else. Per-period
+functions take records, not arrays (see :mod:`dtclab.common.records`).
 """
 
 from __future__ import annotations
 
 import numba
 
-from .control.dispatch import controller_step
-from .inverter import resolve_state, state_voltage
-from .mechanics import advance_coupled
-from .propagation import equilibrium_gain, modes, stator_current, step, transition_from
-from .sensing import measure_current
+from ..control.dispatch import controller_step
+from ..model.inverter import resolve_state, state_voltage
+from ..model.mechanics import advance_coupled
+from ..model.propagation import equilibrium_gain, modes, stator_current, step, transition_from
+from ..model.sensing import measure_current
 
 
 @numba.njit(cache=True, inline="always")
@@ -80,7 +80,7 @@ def execute_period(k: int, m, mech, sens, vdc: float, ts: float, delay: int, smp
     seg : ndarray (SEGMENT_DTYPE)
         Segment recording, appended to.
     phi_ts, gain, md : tuples
-        Transition matrix for a full period, equilibrium gain and :func:`~dtclab.propagation.modes`
+        Transition matrix for a full period, equilibrium gain and :func:`~dtclab.model.propagation.modes`
         at constant speed (:func:`speed_cache`).
     """
     t_k = k * ts
@@ -110,7 +110,7 @@ def execute_period(k: int, m, mech, sens, vdc: float, ts: float, delay: int, smp
 @numba.njit(cache=True)
 def speed_cache(m, mech, omega_m: float, ts: float):
     """Transition matrix for one full period, equilibrium gain and the modes of ``e^{At}``
-    (:func:`~dtclab.propagation.modes`) at a constant speed."""
+    (:func:`~dtclab.model.propagation.modes`) at a constant speed."""
     omega_e = mech.pp * omega_m
     md = modes(m, omega_e)
     return transition_from(m, md, ts), equilibrium_gain(m, omega_e), md

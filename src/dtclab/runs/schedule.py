@@ -38,7 +38,7 @@ class Schedule:
     Parameters
     ----------
     points : sequence of Point
-        The points to compute (:class:`dtclab.sweepspec.Point`), in the sweep's order.
+        The points to compute (:class:`dtclab.input.sweepspec.Point`), in the sweep's order.
     swept_keys : sequence of str
         The sweep's swept keys; the categorical ones group the cost estimates.
     workers : int

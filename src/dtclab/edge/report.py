@@ -22,10 +22,10 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 from markdown_it import MarkdownIt  # noqa: E402
 
-from . import __version__  # noqa: E402
-from .errors import DtclabInputError  # noqa: E402
-from .metrics import METRIC_KEYS  # noqa: E402
-from .outdir import atomic_file  # noqa: E402
+from .. import __version__  # noqa: E402
+from ..common.errors import DtclabInputError  # noqa: E402
+from ..engine.metrics import METRIC_KEYS  # noqa: E402
+from ..common.outdir import atomic_file  # noqa: E402
 
 UNITS = {"ripple_factor": "–", "torque_mean": "N·m", "torque_rms_error": "N·m", "torque_std": "N·m",
          "torque_bias": "N·m", "flux_mean": "Wb", "flux_rms_error": "Wb", "current_rms": "A",
@@ -207,7 +207,7 @@ def render_report(directory: "str | Path") -> tuple[str, str]:
     if (d / "results.parquet").is_file():
         return "sweep", _page(f"Sweep — {d.name}", "sweep", _sweep_body(d))
     if (d / "store.sqlite").is_file():
-        from .store import count_points
+        from ..runs.store import count_points
 
         raise DtclabInputError("DIRECTORY", f"{d} holds an unfinished sweep ({count_points(d)} points stored): "
                                "run the same `dtclab sweep` command again to finish it, then report")

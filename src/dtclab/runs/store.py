@@ -2,7 +2,7 @@
 
 ``DIR/store.sqlite`` holds the sweep's fingerprint and one row per finished point: its index, its
 key (a digest of its overrides), its wall time and one ``REAL`` column per metric of
-:data:`dtclab.metrics.METRIC_KEYS` (``NULL`` where undefined). Rows are
+:data:`dtclab.engine.metrics.METRIC_KEYS` (``NULL`` where undefined). Rows are
 inserted in transactions: a process killed at any instant leaves every point either fully
 committed or absent — never torn, never twice (the point index is the primary key). Re-running
 the same sweep computes only the missing points; a different sweep is refused, and so is a
@@ -18,9 +18,9 @@ import sqlite3
 from pathlib import Path
 from typing import Iterable
 
-from .errors import DtclabInputError
-from .metrics import METRIC_KEYS
-from .outdir import MARKER, check_parents, mark
+from ..common.errors import DtclabInputError
+from ..engine.metrics import METRIC_KEYS
+from ..common.outdir import MARKER, check_parents, mark
 
 #: Layout of the points table; a store of another layout (another dtclab version) is refused.
 _LAYOUT = "idx,point_key,wall_s," + ",".join(METRIC_KEYS)
@@ -123,7 +123,7 @@ class Store:
 
     def commit(self, rows: Iterable[tuple]) -> None:
         """Commit ``(idx, point_key, metrics, wall_s)`` rows in one transaction (``metrics`` maps
-        :data:`~dtclab.metrics.METRIC_KEYS` to floats; a missing, NaN or None value is NULL)."""
+        :data:`~dtclab.engine.metrics.METRIC_KEYS` to floats; a missing, NaN or None value is NULL)."""
         rows = [(i, k, w, *(m.get(key) for key in METRIC_KEYS)) for i, k, m, w in rows]
         with self._tx():
             self.conn.executemany(_INSERT, rows)

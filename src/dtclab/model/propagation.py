@@ -1,7 +1,7 @@
 """Exact propagation of the induction-machine model across constant-voltage, constant-speed intervals.
 
 With the stator voltage ``u`` and the electrical speed ``ω_e`` constant, the model of
-:mod:`dtclab.machine` is linear time-invariant, ``dx/dt = A x + B u`` with ``x = (ψ_s, ψ_r)``::
+:mod:`dtclab.model.machine` is linear time-invariant, ``dx/dt = A x + B u`` with ``x = (ψ_s, ψ_r)``::
 
     A = [[a11, a12], [a21, a22 + j ω_e]],   B = [1, 0]ᵀ
 
@@ -16,7 +16,7 @@ eigenvalues coincide (no eigenvector basis needed)::
     μ = (a11 + a22 + j ω_e)/2,   d² = ((a11 − a22 − j ω_e)/2)² + a12 a21
 
 All kernels are numba-compiled (``cache=True``) and take the model as an
-:class:`~dtclab.machine.ElectricalModel`.
+:class:`~dtclab.model.machine.ElectricalModel`.
 """
 
 from __future__ import annotations

@@ -2,7 +2,7 @@
 
 A scenario has the sections ``machine``, ``inverter``, ``control``, ``operation``, ``sensing`` and
 ``output``. Every field has a default, a unit and a range; the dotted key names are a contract
-(other tools drive dtclab through them). Errors are :class:`~dtclab.errors.DtclabInputError` with
+(other tools drive dtclab through them). Errors are :class:`~dtclab.common.errors.DtclabInputError` with
 one line naming the key and the allowed range.
 
 Speeds are in rpm here, at the user-facing edge, and converted once to rad/s by the simulation.
@@ -21,9 +21,9 @@ from typing import Any, Literal, Optional
 import tomli_w
 from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, ValidationError, model_validator
 
-from .errors import DtclabInputError
-from .machine import MachineParams, machine_preset, preset_names, rpm_to_rad_s
-from .steady import steady_state
+from ..common.errors import DtclabInputError
+from ..model.machine import MachineParams, machine_preset, preset_names, rpm_to_rad_s
+from ..model.steady import steady_state
 
 _CONFIG = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False, validate_default=True, frozen=True)
 

@@ -5,15 +5,15 @@ Points are grouped into chunks and computed by workers — local processes by de
 loaded; fresh interpreters when this process runs other threads, where forking is unsafe), or the
 workers of an existing Dask cluster (``--scheduler tcp://host:port``).
 
-Finished points are committed to the store (:mod:`dtclab.store`) at least every
+Finished points are committed to the store (:mod:`dtclab.runs.store`) at least every
 ``COMMIT_EVERY_S`` seconds, in one transaction with the others finished meanwhile: whole, never
 twice. A sweep killed at any instant loses at most the points computed since the last commit and
-recomputes only those on the next run. Chunks are small (:mod:`dtclab.schedule`), so a commit
+recomputes only those on the next run. Chunks are small (:mod:`dtclab.runs.schedule`), so a commit
 never waits long for one. When all points are in, ``results.parquet``
 is written atomically with one row per point: ``point``, every swept key (columns named by the
 dotted key; the base's value where a point does not set the key; lists and tables as JSON text),
 every metric of ``dtclab run`` and the wall time. Sweeps store metrics only: the base has
-``output.dt = 0`` (:func:`dtclab.sweepspec.load_sweep`).
+``output.dt = 0`` (:func:`dtclab.input.sweepspec.load_sweep`).
 """
 
 from __future__ import annotations
@@ -35,13 +35,13 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import tomli_w
 
-from .errors import DtclabInputError, DtclabRunError, one_line
-from .metrics import METRIC_KEYS
-from .outdir import atomic_file, json_ready
+from ..common.errors import DtclabInputError, DtclabRunError, one_line
+from ..engine.metrics import METRIC_KEYS
+from ..common.outdir import atomic_file, json_ready
 from .schedule import Schedule
-from .simulation import simulate
+from ..engine.simulation import simulate
 from .store import Store, peek
-from .sweepspec import Sweep, point_scenario
+from ..input.sweepspec import Sweep, point_scenario
 
 #: Finished points are committed at least this often [s] (each commit is one transaction).
 COMMIT_EVERY_S = 0.25
@@ -319,7 +319,7 @@ def run_sweep(sweep: Sweep, out: "str | Path", workers: Optional[int] = None, sc
     Parameters
     ----------
     sweep : Sweep
-        From :func:`dtclab.sweepspec.load_sweep`.
+        From :func:`dtclab.input.sweepspec.load_sweep`.
     out : path
         Result directory (created; a directory holding anything else is refused).
     workers : int, optional
@@ -401,7 +401,7 @@ def write_results(sweep: Sweep, store: Store, out: Path, base_toml: str) -> Path
         columns[key] = pa.array(stored[key], type=pa.float64())
     columns["wall_s"] = pa.array(stored["wall_s"], type=pa.float64())
     table = pa.table(columns).replace_schema_metadata(
-        {b"dtclab.base": base_toml.encode(), b"dtclab.sweep": sweep.fingerprint.encode()})
+        {b"dtclab.base": base_toml.encode(), b"dtclab.runs.sweep": sweep.fingerprint.encode()})
     target = out / "results.parquet"
     with atomic_file(target) as tmp:
         pq.write_table(table, tmp)

@@ -34,7 +34,7 @@ from typing import Any
 
 import tomli_w
 
-from .errors import DtclabInputError, one_line
+from ..common.errors import DtclabInputError, one_line
 from .scenario import Scenario, _drop_none, dotted_get, validate_document, with_overrides
 
 #: Most points one sweep may hold.

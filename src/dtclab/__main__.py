@@ -1,0 +1,5 @@
+"""``python -m dtclab``: the command line."""
+
+from .edge.cli import main
+
+main()

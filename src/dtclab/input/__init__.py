@@ -1,0 +1,10 @@
+"""What users write: scenario and sweep files, their schema and one-line validation errors.
+
+Modules: ``scenario`` (the scenario schema, TOML, ``--set`` overrides), ``sweepspec`` (sweep
+files: ``[base]`` + ``[axes]`` or ``[[points]]``). Imports :mod:`dtclab.common` and
+:mod:`dtclab.model`.
+"""
+
+from .scenario import Scenario, load_scenario
+
+__all__ = ["Scenario", "load_scenario"]

@@ -1,0 +1,11 @@
+"""The physical drive: the machine, its exact propagation, the inverter, sensors and shaft.
+
+Modules: ``machine`` (parameters, presets, state-space coefficients), ``propagation`` (the exact
+closed-form ``e^{At}`` step), ``inverter`` (switching states, vectors, sectors), ``sensing``
+(current-sensor non-idealities), ``mechanics`` (``J dω/dt = T − T_L − Bω``), ``steady`` (the
+sinusoidal steady state of the T-equivalent circuit). Imports only :mod:`dtclab.common`.
+"""
+
+from .machine import MachineParams, machine_preset, preset_names
+
+__all__ = ["MachineParams", "machine_preset", "preset_names"]

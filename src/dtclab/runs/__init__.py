@@ -1,0 +1,6 @@
+"""Many simulations: sweeps on local cores or Dask, their resumable store and schedule, tuning.
+
+Modules: ``sweep`` (execution), ``store`` (SQLite, loss-free, resumable), ``schedule`` (which
+points a worker gets next), ``tuning`` (one key's value for a metric's target). Imports
+:mod:`dtclab.engine` and below.
+"""
