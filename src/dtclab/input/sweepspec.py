@@ -15,6 +15,13 @@ or, instead of ``[axes]``, an explicit list::
     "operation.speed_rpm" = 100
     "control.kind" = "conventional"
 
+and, optionally, the layout of the report's figures (each role left out is chosen automatically)::
+
+    [report]
+    x = "operation.speed_rpm"          # horizontal axis
+    colour = "control.torque_band"     # or "none"
+    facet = ["control.kind"]           # one panel per combination; other axes are aggregated
+
 Every point is validated as a full scenario before anything runs; errors name the key where it was
 written (``axes.operation.speed_rpm``, ``points[3].control.kind``, ``base.control.ts``).
 """
@@ -28,7 +35,7 @@ import itertools
 import json
 import math
 import tomllib
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -39,7 +46,11 @@ from .scenario import Scenario, _drop_none, dotted_get, validate_document, with_
 
 #: Most points one sweep may hold.
 MAX_POINTS = 1_000_000
-_TOP_KEYS = ("base", "axes", "points")
+_TOP_KEYS = ("base", "axes", "points", "report")
+#: Keys of a sweep file's ``[report]`` table.
+REPORT_KEYS = ("x", "colour", "facet")
+#: Most panels a ``[report]`` facet may ask for.
+MAX_REPORT_PANELS = 48
 
 
 @dataclass(frozen=True)
@@ -69,12 +80,15 @@ class Sweep:
         Dotted keys that vary (column names of the results table).
     source : dict
         How the points were given: ``{"axes": {...}}`` (a grid) or ``{"points": [...]}``.
+    report : dict
+        The ``[report]`` table as given (validated; empty: the layout is chosen automatically).
     """
 
     base: dict
     points: tuple
     swept_keys: tuple
     source: dict
+    report: dict = field(default_factory=dict)
 
     @functools.cached_property
     def fingerprint(self) -> str:
@@ -88,7 +102,7 @@ class Sweep:
     def to_toml(self) -> str:
         """The sweep as a TOML document: the resolved base and the axes or points as given
         (:func:`load_sweep` of it gives the same sweep)."""
-        return tomli_w.dumps({"base": self.base, **self.source})
+        return tomli_w.dumps({"base": self.base, **self.source, **({"report": self.report} if self.report else {})})
 
 
 def _digest(obj: Any) -> str:
@@ -180,7 +194,46 @@ def load_sweep(source: "str | Path | dict") -> Sweep:
         points.append(Point(i, ov, key, {k: ov[k] if k in ov else dotted_get(dump, k) for k in swept},
                             sc.n_periods))
     source = {"axes": doc["axes"]} if "axes" in doc else {"points": doc["points"]}
-    return Sweep(base=base_doc, points=tuple(points), swept_keys=swept, source=source)
+    report = doc.get("report", {})
+    if "report" in doc:
+        check_report(report, {k: len({json.dumps(p.values[k], sort_keys=True) for p in points}) for k in swept})
+    return Sweep(base=base_doc, points=tuple(points), swept_keys=swept, source=source, report=report)
+
+
+def check_report(table: Any, sizes: "dict[str, int]") -> dict:
+    """Validate a ``[report]`` table against the swept keys (``sizes``: each one's number of
+    distinct values); returns the roles it sets, ``facet`` as a list and ``colour`` possibly
+    ``"none"``.
+
+    Raises
+    ------
+    DtclabInputError
+        One line naming ``report.<role>``: unknown role, a key that is not swept, a key in two
+        roles, more than :data:`MAX_REPORT_PANELS` panels.
+    """
+    if not isinstance(table, dict):
+        raise DtclabInputError("report", 'must be a table: x = "key", colour = "key", facet = ["key", …]')
+    swept = ", ".join(sizes)
+    out: dict = {}
+    for role, value in table.items():
+        if role not in REPORT_KEYS:
+            raise DtclabInputError(f"report.{role}", f"unknown key; allowed here: {', '.join(REPORT_KEYS)}")
+        keys = value if role == "facet" and isinstance(value, list) else [value]
+        for key in keys:
+            if not (role == "colour" and key == "none") and (not isinstance(key, str) or key not in sizes):
+                extra = ' or "none"' if role == "colour" else ""
+                raise DtclabInputError(f"report.{role}", f"must name swept keys ({swept}){extra}, got {key!r}")
+        out[role] = list(keys) if role == "facet" else value
+    seen: dict = {}
+    for role in REPORT_KEYS:
+        for key in out.get(role, []) if role == "facet" else [out.get(role)]:
+            if key in seen and key not in (None, "none"):
+                raise DtclabInputError(f"report.{role}", f"{key} is already the {seen[key]}: give each key one role")
+            seen[key] = role
+    panels = math.prod(sizes[k] for k in out.get("facet", []))
+    if panels > MAX_REPORT_PANELS:
+        raise DtclabInputError("report.facet", f"gives {panels} panels; allowed: at most {MAX_REPORT_PANELS}")
+    return out
 
 
 def _holds_none(value: Any) -> bool:
