@@ -208,7 +208,10 @@ def report(directory: Path = typer.Argument(..., help="A run, reproduce or sweep
     from .report import write_report
 
     try:
-        path = write_report(directory)
+        with progress_bar() as bar:
+            task = bar.add_task("report", total=None)
+            path = write_report(directory, progress=lambda done, total, what: bar.update(
+                task, completed=done, total=total, description=what))
     except DtclabInputError as exc:
         fail(exc)
     _out.print(f"wrote {path}", soft_wrap=True)

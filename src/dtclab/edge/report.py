@@ -1,8 +1,10 @@
 """`dtclab report DIR`: one self-contained HTML page for a run, a reproduced study or a sweep.
 
 Figures are embedded as PNG data URIs, tables are HTML, scenarios are shown as TOML; the page loads
-nothing from anywhere. A sweep report plots every metric against the swept axes (one line per
-combination of the other swept keys, e.g. ripple factor against speed, one line per controller).
+nothing from anywhere. A sweep report has an interactive explorer (:mod:`dtclab.edge.explorer`)
+and, for every metric, small multiples and heatmaps that show every point
+(:mod:`dtclab.figures.smallmultiples`, :mod:`dtclab.figures.heatmaps`), laid out from the swept
+axes or as the sweep file's ``[report]`` table asks (:mod:`dtclab.figures.sweeplayout`).
 """
 
 from __future__ import annotations
@@ -12,9 +14,10 @@ import datetime as _dt
 import html
 import io
 import json
+import shlex
 import tomllib
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable, Optional
 
 import matplotlib
 
@@ -26,16 +29,23 @@ from .. import __version__  # noqa: E402
 from ..common.errors import DtclabInputError  # noqa: E402
 from ..engine.metrics import METRIC_KEYS  # noqa: E402
 from ..common.outdir import atomic_file  # noqa: E402
+from ..figures.heatmaps import heatmaps  # noqa: E402
+from ..figures.smallmultiples import small_multiples  # noqa: E402
+from ..figures.sweeplayout import Layout, choose_layout, short_names  # noqa: E402
+from ..figures.sweeptable import SweepTable  # noqa: E402
+from ..input.sweepspec import check_report  # noqa: E402
+from .explorer import EXPLORER_MARK, explorer_head, explorer_html  # noqa: E402
 
 UNITS = {"ripple_factor": "–", "torque_mean": "N·m", "torque_rms_error": "N·m", "torque_std": "N·m",
          "torque_bias": "N·m", "flux_mean": "Wb", "flux_rms_error": "Wb", "current_rms": "A",
          "current_ripple_rms": "A", "current_thd": "–", "switching_frequency_hz": "Hz", "stator_frequency_hz": "Hz"}
 #: Most points a sweep report lists in its table (all are plotted).
 TABLE_ROWS = 500
-#: Most lines in one sweep figure.
-MAX_LINES = 12
-#: Most points a bar chart labels one by one.
-BAR_LABELS = 40
+#: A sweep.toml larger than this [bytes] is not parsed whole for its [report] table.
+PARSE_WHOLE = 2_000_000
+
+#: Callback (steps done, steps total, what is being done).
+ReportProgress = Callable[[int, int, str], None]
 
 _CSS = """
 body{font-family:system-ui,-apple-system,Segoe UI,Roboto,sans-serif;margin:2rem auto;max-width:1150px;padding:0 1rem;color:#222}
@@ -44,7 +54,8 @@ h3{font-size:1.05rem}table{border-collapse:collapse;margin:.6rem 0;font-size:.85
 th,td{border:1px solid #ccc;padding:.25rem .5rem;text-align:left}th{background:#f3f3f3}
 pre{background:#f7f7f7;border:1px solid #e3e3e3;padding:.6rem;overflow:auto;font-size:.8rem}
 figure{margin:1rem 0}figcaption{font-size:.85rem;color:#555}img{max-width:100%;height:auto;border:1px solid #eee}
-.meta{color:#666;font-size:.85rem}
+.meta{color:#666;font-size:.85rem}.scroll{overflow-x:auto;max-width:100%}
+details{margin:.4rem 0}summary{cursor:pointer;font-weight:600}
 """
 
 
@@ -54,17 +65,25 @@ def _img(png: bytes, caption: str) -> str:
     return f'<figure><img alt="{cap}" src="data:image/png;base64,{data}"><figcaption>{cap}</figcaption></figure>'
 
 
-def _fig_png(fig) -> bytes:
+def _fig_png(fig, tight: bool = True, palette: bool = False) -> bytes:
+    """The figure as PNG; ``tight=False`` keeps its own margins (one drawing instead of two);
+    ``palette`` stores 256 colours instead of full RGBA (a third of the size for dense plots)."""
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=100, bbox_inches="tight")
+    fig.savefig(buf, format="png", dpi=100, bbox_inches="tight" if tight else None)
     plt.close(fig)
+    if palette:
+        from PIL import Image
+
+        image = Image.open(io.BytesIO(buf.getvalue())).convert("RGB").quantize(256, method=Image.Quantize.FASTOCTREE)
+        buf = io.BytesIO()
+        image.save(buf, format="PNG")
     return buf.getvalue()
 
 
 def _table(header: list, rows: list) -> str:
     head = "".join(f"<th>{html.escape(str(h))}</th>" for h in header)
     body = "".join("<tr>" + "".join(f"<td>{html.escape(_cell(c))}</td>" for c in r) + "</tr>" for r in rows)
-    return f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
+    return f'<div class="scroll"><table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table></div>'
 
 
 def _cell(value: Any) -> str:
@@ -82,9 +101,11 @@ def _markdown(text: str) -> str:
 
 
 def _page(title: str, kind: str, body: str) -> str:
+    head = explorer_head() if EXPLORER_MARK in body else ""  # the explorer's script, once
     stamp = _dt.datetime.now().strftime("%Y-%m-%d %H:%M")
-    return (f"<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\"><title>{html.escape(title)}</title>"
-            f"<style>{_CSS}</style></head><body><h1>{html.escape(title)}</h1>"
+    return (f"<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\">"
+            f"<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\"><title>{html.escape(title)}</title>"
+            f"<style>{_CSS}</style>{head}</head><body><h1>{html.escape(title)}</h1>"
             f"<p class=\"meta\">dtclab {__version__} — {kind} report — written {stamp}</p>{body}</body></html>")
 
 
@@ -130,50 +151,108 @@ def _is_study(d: Path) -> bool:
 
 # -- sweeps --------------------------------------------------------------------------------------
 
-def _is_number(v: Any) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool)
+def _report_table(d: Path) -> dict:
+    """The ``[report]`` table of ``d/sweep.toml`` ({} without one). A file larger than
+    :data:`PARSE_WHOLE` (a long ``[[points]]`` list) is not parsed whole: only its ``[report]``
+    section, as ``dtclab sweep`` writes it (a header line, its keys below)."""
+    path = d / "sweep.toml"
+    if not path.is_file():
+        return {}
+    try:
+        if path.stat().st_size <= PARSE_WHOLE:
+            return tomllib.loads(path.read_text(encoding="utf-8")).get("report", {})
+        lines, inside = [], False
+        with path.open(encoding="utf-8") as f:
+            for line in f:
+                if line.startswith("["):
+                    if inside:
+                        break
+                    inside = line.strip() == "[report]"
+                if inside:
+                    lines.append(line)
+        return tomllib.loads("".join(lines)).get("report", {})
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise DtclabInputError("DIRECTORY", f"{path} is not valid TOML ({exc})") from None
 
 
-def _sweep_figures(rows: list[dict], swept: list[str]) -> list[tuple[bytes, str]]:
-    numeric = [k for k in swept if all(_is_number(r[k]) for r in rows) and len({r[k] for r in rows}) > 1]
-    figures = []
-    if numeric:
-        x = numeric[0]
-        others = [k for k in swept if k != x]
-        groups: dict[tuple, list[dict]] = {}
-        for r in rows:
-            groups.setdefault(tuple(r[k] for k in others), []).append(r)
-        shown = list(groups.items())[:MAX_LINES]
-        for metric in METRIC_KEYS:
-            fig, ax = plt.subplots(figsize=(7, 3.6))
-            for key, members in shown:
-                pts = sorted((m[x], m[metric]) for m in members if m[metric] is not None)
-                if pts:
-                    label = ", ".join(f"{k.split('.')[-1]}={v}" for k, v in zip(others, key)) or metric
-                    ax.plot([p[0] for p in pts], [p[1] for p in pts], "o-", ms=3, label=label)
-            ax.set_xlabel(x)
-            ax.set_ylabel(f"{metric} [{UNITS.get(metric, '')}]")
-            ax.grid(alpha=0.3)
-            if others:
-                ax.legend(fontsize=7)
-            note = f" (first {MAX_LINES} of {len(groups)} lines)" if len(groups) > MAX_LINES else ""
-            figures.append((_fig_png(fig), f"{metric} against {x}{note}"))
-    else:
-        labels = [", ".join(str(r[k]) for k in swept) for r in rows]
-        for metric in METRIC_KEYS:
-            fig, ax = plt.subplots(figsize=(7, 3.6))
-            vals = [r[metric] if r[metric] is not None else float("nan") for r in rows]
-            ax.bar(range(len(rows)), vals, color="C0")
-            if len(rows) <= BAR_LABELS:
-                ax.set_xticks(range(len(rows)), labels, rotation=45, ha="right", fontsize=7)
-            else:
-                ax.set_xlabel("point")
-            ax.set_ylabel(f"{metric} [{UNITS.get(metric, '')}]")
-            figures.append((_fig_png(fig), f"{metric} for every point"))
-    return figures
+def sweep_layout(table: SweepTable, spec: dict) -> Layout:
+    """The figures' layout: the roles a ``[report]`` table sets (validated here against the
+    table, errors naming ``report.<role>``), the others chosen automatically."""
+    roles = check_report(spec, {a.key: a.size for a in table.axes})
+    colour = roles.get("colour")
+    return choose_layout(table, x=roles.get("x"), colour=None if colour == "none" else colour,
+                         facet=roles.get("facet"), no_colour=colour == "none")
 
 
-def _sweep_body(d: Path) -> str:
+def _layout_text(table: SweepTable, layout: Layout, given: bool) -> str:
+    names = short_names([a.key for a in table.axes])
+    parts = [f"x = {layout.x}"]
+    parts.append(f"colour = {layout.colour}" if layout.colour else "no colour axis")
+    parts.append("one panel per " + " × ".join(layout.facet) if layout.facet else "one panel")
+    if layout.aggregated:
+        parts.append("aggregated (median, min–max): " + ", ".join(f"{names[k]} ({table.axis(k).size})"
+                                                                 for k in layout.aggregated))
+    fixed = [f"{a.key} = {a.labels()[0]}" for a in table.fixed()]
+    if fixed:
+        parts.append("fixed: " + ", ".join(fixed))
+    how = "from [report] in sweep.toml" if given else "chosen from the axes; set it with [report] x, colour, facet"
+    return f"<p>Figures: {html.escape('; '.join(parts))} ({how}).</p>"
+
+
+def _axes_text(table: SweepTable) -> str:
+    rows = [[a.key, a.size, "numeric" if a.numeric else "categorical",
+             ", ".join(a.labels()[:8]) + (" …" if a.size > 8 else "")] for a in table.axes]
+    return _table(["swept key", "values", "kind", "values (first 8)"], rows)
+
+
+def _sweep_sections(d: Path, table, swept: list, progress: Optional[ReportProgress]) -> str:
+    """The body of a sweep report from its results table."""
+    metrics = [m for m in METRIC_KEYS if m in table.column_names]
+    steps = 3 + 2 * len(metrics)
+    done = 0
+
+    def step(what: str) -> None:
+        nonlocal done
+        if progress is not None:
+            progress(done, steps, what)
+        done += 1
+
+    step(f"reading {table.num_rows:,} points")
+    parts = [f"<p>{table.num_rows} points; swept keys: {html.escape(', '.join(swept))}.</p>"]
+    if table.num_rows:
+        sweep = SweepTable.from_arrow(table, swept, metrics, UNITS)
+        spec = _report_table(d)
+        layout = sweep_layout(sweep, spec)
+        parts += [_axes_text(sweep), _layout_text(sweep, layout, bool(spec))]
+        step("explorer")
+        base = d / "base.toml"
+        command = f"dtclab run {shlex.quote(str(base))}" if base.is_file() else None
+        parts += ["<h2>Explorer</h2>", explorer_html(sweep, layout, command=command)]
+        parts.append("<h2>Every point, per metric</h2>")
+        for i, metric in enumerate(metrics):
+            step(f"figures of {metric}")
+            fig = small_multiples(sweep, layout, metric)
+            figures = [_img(_fig_png(fig.fig, tight=False, palette=True), f"{fig.title} — {fig.caption}")]
+            step(f"heatmaps of {metric}")
+            heat = heatmaps(sweep, layout, metric)
+            if heat is not None:
+                figures.append(_img(_fig_png(heat.fig, tight=False, palette=True), f"{heat.title} — {heat.caption}"))
+            opened = " open" if i == 0 else ""
+            parts.append(f"<details{opened}><summary>{html.escape(metric)} [{html.escape(UNITS.get(metric, ''))}]"
+                         f"</summary>{''.join(figures)}</details>")
+    step("results table")
+    header = ["point"] + swept + metrics
+    first = table.slice(0, TABLE_ROWS).to_pylist()
+    parts += ["<h2>Results</h2>", _table(header, [[r.get(h) for h in header] for r in first])]
+    if table.num_rows > TABLE_ROWS:
+        parts.append(f"<p>… {table.num_rows - TABLE_ROWS} more rows in results.parquet.</p>")
+    base = d / "base.toml"
+    if base.is_file():
+        parts += ["<h2>Base scenario</h2>", _pre(base.read_text(encoding="utf-8"))]
+    return "".join(parts)
+
+
+def _sweep_body(d: Path, progress: Optional[ReportProgress] = None) -> str:
     import pyarrow as pa
     import pyarrow.parquet as pq
 
@@ -182,30 +261,20 @@ def _sweep_body(d: Path) -> str:
     except (OSError, pa.ArrowException) as exc:
         raise DtclabInputError("DIRECTORY", f"{d / 'results.parquet'} is unreadable ({exc}); run the sweep "
                                "again to rewrite it") from None
-    rows = table.to_pylist()
     swept = [c for c in table.column_names if c not in METRIC_KEYS and c not in ("point", "wall_s")]
-    parts = [f"<p>{len(rows)} points; swept keys: {html.escape(', '.join(swept))}.</p>", "<h2>Metrics against the swept axes</h2>"]
-    if rows:
-        parts += [_img(png, cap) for png, cap in _sweep_figures(rows, swept)]
-    header = ["point"] + swept + list(METRIC_KEYS)
-    parts += ["<h2>Results</h2>", _table(header, [[r.get(h) for h in header] for r in rows[:TABLE_ROWS]])]
-    if len(rows) > TABLE_ROWS:
-        parts.append(f"<p>… {len(rows) - TABLE_ROWS} more rows in results.parquet.</p>")
-    base = d / "base.toml"
-    if base.is_file():
-        parts += ["<h2>Base scenario</h2>", _pre(base.read_text(encoding="utf-8"))]
-    return "".join(parts)
+    return _sweep_sections(d, table, swept, progress)
 
 
 # -- entry point ---------------------------------------------------------------------------------
 
-def render_report(directory: "str | Path") -> tuple[str, str]:
-    """``(kind, html)`` of the report for a result directory."""
+def render_report(directory: "str | Path", progress: Optional[ReportProgress] = None) -> tuple[str, str]:
+    """``(kind, html)`` of the report for a result directory; ``progress`` is told each step of
+    a sweep report (a million points take a while)."""
     d = Path(directory)
     if not d.is_dir():
         raise DtclabInputError("DIRECTORY", f"not a directory: {d}")
     if (d / "results.parquet").is_file():
-        return "sweep", _page(f"Sweep — {d.name}", "sweep", _sweep_body(d))
+        return "sweep", _page(f"Sweep — {d.name}", "sweep", _sweep_body(d, progress))
     if (d / "store.sqlite").is_file():
         from ..runs.store import count_points
 
@@ -224,9 +293,10 @@ def render_report(directory: "str | Path") -> tuple[str, str]:
                            "`dtclab run`, results.parquet from `dtclab sweep`, or study folders from `dtclab reproduce`)")
 
 
-def write_report(directory: "str | Path") -> Path:
-    """Write ``DIRECTORY/report.html`` (atomically) and return its path."""
-    _, page = render_report(directory)
+def write_report(directory: "str | Path", progress: Optional[ReportProgress] = None) -> Path:
+    """Write ``DIRECTORY/report.html`` (atomically) and return its path; ``progress`` as for
+    :func:`render_report`."""
+    _, page = render_report(directory, progress)
     target = Path(directory) / "report.html"
     with atomic_file(target) as tmp:
         tmp.write_text(page, encoding="utf-8")
