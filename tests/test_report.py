@@ -90,7 +90,7 @@ def test_sweep_report_plots_every_metric_against_the_axes(tmp_path):
     run_sweep(sw, tmp_path / "sw", workers=1)
     page = write_report(tmp_path / "sw")
     text = page.read_text()
-    assert "ripple_factor against operation.speed_rpm" in text
+    assert "ripple_factor [–] against operation.speed_rpm — markers: every point (6)" in text
     _check_in_browser(page, 12)
 
 
