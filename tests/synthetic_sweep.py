@@ -22,7 +22,7 @@ from dtclab.engine.metrics import METRIC_KEYS
 from dtclab.input.sweepspec import load_sweep
 
 
-def metric_values(columns: dict, n: int, seed: int = 0) -> dict:
+def metric_values(columns: dict, n: int, seed: int = 0, metrics=METRIC_KEYS) -> dict:
     """Made-up metrics of ``n`` points from their key columns: numeric keys shift them smoothly,
     categorical keys by their order of appearance; every metric differs from the others."""
     rng = np.random.default_rng(seed)
@@ -35,12 +35,14 @@ def metric_values(columns: dict, n: int, seed: int = 0) -> dict:
         else:
             _, codes = np.unique(arr.astype(str), return_inverse=True)
             drive += 0.5 * (i + 1) * codes
-    return {m: (1 + k) * (1.0 + np.sin(drive + k)) + 0.01 * rng.standard_normal(n) for k, m in enumerate(METRIC_KEYS)}
+    return {m: (1 + k) * (1.0 + np.sin(drive + k)) + 0.01 * rng.standard_normal(n) for k, m in enumerate(metrics)}
 
 
-def write_sweep_dir(out: Path, axes: dict, report: "dict | None" = None, seed: int = 0) -> dict:
+def write_sweep_dir(out: Path, axes: dict, report: "dict | None" = None, seed: int = 0,
+                    metrics=METRIC_KEYS) -> dict:
     """Write a finished sweep over the grid of ``axes`` (dotted key -> list of values) into
-    ``out``; returns the columns written (keys and metrics, numpy arrays, row order = point)."""
+    ``out``; returns the columns written (keys and metrics, numpy arrays, row order = point).
+    ``metrics``: the metric columns (a real sweep has all; fewer make a report test faster)."""
     out.mkdir(parents=True, exist_ok=True)
     keys = list(axes)
     base = load_sweep({"axes": {"control.kind": ["conventional"]}}).base  # the resolved default base
@@ -56,13 +58,13 @@ def write_sweep_dir(out: Path, axes: dict, report: "dict | None" = None, seed: i
             columns[key] = np.asarray(values, dtype=object)[idx]
         else:
             columns[key] = np.asarray(values)[idx]
-    metrics = metric_values(columns, n, seed)
+    values = metric_values(columns, n, seed, metrics)
     arrays = {"point": pa.array(np.arange(n), type=pa.int64())}
     for key in keys:
         col = columns[key]
         arrays[key] = pa.array(col.tolist() if col.dtype == object else col)
-    for m in METRIC_KEYS:
-        arrays[m] = pa.array(metrics[m], type=pa.float64())
+    for m in metrics:
+        arrays[m] = pa.array(values[m], type=pa.float64())
     arrays["wall_s"] = pa.array(np.full(n, 1e-3))
     base_toml = tomli_w.dumps(base)
     table = pa.table(arrays).replace_schema_metadata({b"dtclab.base": base_toml.encode()})
@@ -71,7 +73,7 @@ def write_sweep_dir(out: Path, axes: dict, report: "dict | None" = None, seed: i
     doc = {"base": base, "axes": axes, **({"report": report} if report else {})}
     (out / "sweep.toml").write_text(tomli_w.dumps(doc), encoding="utf-8")
     mark(out, "sweep")
-    return {**columns, **metrics}
+    return {**columns, **values}
 
 
 def grid_rows(axes: dict) -> list:

@@ -102,9 +102,9 @@ def test_aggregated_axes_are_drawn_as_the_median_line_and_the_min_max_band():
             continue
         lines = [ln for ln in ax.get_lines() if len(ln.get_xdata()) == 3]
         assert len(lines) == 2  # one per band value
-        bands = [c for c in ax.collections if c.get_gid() != "points"]
-        assert len(bands) == 2
-        for line, band in zip(lines, bands):
+        (bands,) = [c for c in ax.collections if c.get_gid() == "bands"]
+        assert len(bands.get_paths()) == 2
+        for line, band in zip(lines, bands.get_paths()):
             # which band value is this line? the one whose median matches numpy's
             matched = 0
             for b in axes["control.torque_band"]:
@@ -115,7 +115,7 @@ def test_aggregated_axes_are_drawn_as_the_median_line_and_the_min_max_band():
                     matched += 1
                     lo = [min(r["ripple_factor"] for r in sel if r["operation.speed_rpm"] == s) for s in axes["operation.speed_rpm"]]
                     hi = [max(r["ripple_factor"] for r in sel if r["operation.speed_rpm"] == s) for s in axes["operation.speed_rpm"]]
-                    ys = set(band.get_paths()[0].vertices[:, 1].tolist())
+                    ys = set(band.vertices[:, 1].tolist())
                     assert set(lo) <= ys and set(hi) <= ys  # the band runs along min and max
             assert matched == 1
     close(fig.fig)

@@ -7,7 +7,6 @@ from __future__ import annotations
 import json
 import re
 import shlex
-from pathlib import Path
 
 import pytest
 
@@ -18,6 +17,8 @@ from dtclab.engine.metrics import METRIC_KEYS
 from browser import open_page
 from synthetic_sweep import grid_rows, write_sweep_dir
 
+#: The metrics of the synthetic sweeps (a real sweep has all; fewer figures keep the tests fast).
+METRICS = ("ripple_factor", "torque_mean", "switching_frequency_hz")
 FOUR_AXES = {"operation.speed_rpm": [100.0, 400.0, 700.0, 1000.0, 1300.0],
              "control.torque_band": [0.5, 1.0, 2.0],
              "control.kind": ["conventional", "predictive"],
@@ -41,19 +42,19 @@ def _no_remote_resources(text: str) -> None:
 
 def test_sweep_report_html_and_explorer_in_the_browser(tmp_path):
     d = tmp_path / "sw"
-    write_sweep_dir(d, FOUR_AXES)
+    write_sweep_dir(d, FOUR_AXES, metrics=METRICS)
     rows = grid_rows(FOUR_AXES)
     text = write_report(d).read_text(encoding="utf-8")
     # -- the HTML, with or without a browser
     _no_remote_resources(text)
-    for metric in METRIC_KEYS:
+    for metric in METRICS:
         assert f'<option value="{metric}"' in text
     for key in FOUR_AXES:
         assert f'<select name="slice:{key}">' in text
     assert '<input id="explorer-' in text and 'name="command"' in text
     assert ("Figures: x = operation.speed_rpm; colour = control.torque_band; one panel per control.kind × "
             "machine.preset (chosen from the axes") in text
-    assert text.count("<img ") == 2 * len(METRIC_KEYS)  # small multiples and heatmaps of every metric
+    assert text.count("<img ") == 2 * len(METRICS)  # small multiples and heatmaps of every metric
     assert "ripple_factor [–] against operation.speed_rpm, colour: control.torque_band — markers: every point (60)" in text
     data = _data(text)
     assert data["n_rows"] == 60 and not data["binned"]
@@ -146,7 +147,7 @@ def test_a_large_sweep_is_binned_and_says_so(tmp_path, monkeypatch):
             "control.torque_band": [0.25 * k for k in range(1, 21)],  # 20 values: colour bins
             "control.kind": ["conventional", "predictive"]}
     d = tmp_path / "big"
-    write_sweep_dir(d, axes, report={"facet": ["control.kind"]})
+    write_sweep_dir(d, axes, report={"facet": ["control.kind"]}, metrics=METRICS)
     steps = []
     text = write_report(d, progress=lambda done, total, what: steps.append((done, total, what))).read_text()
     assert [s[0] for s in steps] == list(range(len(steps))) and steps[-1][0] == steps[-1][1] - 1
@@ -165,8 +166,10 @@ def test_a_large_sweep_is_binned_and_says_so(tmp_path, monkeypatch):
 
 def test_a_bad_report_table_in_the_sweep_directory_is_one_line(tmp_path):
     d = tmp_path / "sw"
-    write_sweep_dir(d, {"operation.speed_rpm": [100.0, 700.0], "control.kind": ["a", "b"]}, report={"x": "control.ts"})
-    with pytest.raises(DtclabInputError, match=r"^report\.x: must name swept keys \(operation\.speed_rpm, control\.kind\)"):
+    write_sweep_dir(d, {"operation.speed_rpm": [100.0, 700.0], "control.kind": ["a", "b"]}, report={"x": "control.ts"},
+                    metrics=METRICS)
+    with pytest.raises(DtclabInputError, match=r"^report\.x: must name swept keys \(operation\.speed_rpm, control\.kind\), "
+                       r"got 'control\.ts' \(in .*sw/sweep\.toml\)$"):
         write_report(d)
     (d / "sweep.toml").write_text("[report\n", encoding="utf-8")
     with pytest.raises(DtclabInputError, match="sweep.toml is not valid TOML"):
@@ -178,7 +181,22 @@ def test_a_long_sweep_file_is_read_for_its_report_table_only(tmp_path, monkeypat
 
     d = tmp_path / "sw"
     write_sweep_dir(d, {"operation.speed_rpm": [100.0, 700.0], "control.kind": ["a", "b"]},
-                    report={"x": "operation.speed_rpm", "facet": []})
+                    report={"x": "operation.speed_rpm", "facet": []}, metrics=METRICS)
     monkeypatch.setattr(report, "PARSE_WHOLE", 10)  # as if sweep.toml held a million [[points]]
     text = write_report(d).read_text()
     assert "one panel; aggregated (median, min–max): kind (2)" in text
+
+
+def test_a_facet_with_many_values_draws_the_first_panels_and_says_so(tmp_path):
+    d = tmp_path / "sw"
+    write_sweep_dir(d, {"operation.speed_rpm": [float(v) for v in range(100, 1600, 50)], "control.kind": ["a", "b"]},
+                    metrics=METRICS)
+    with open_page(write_report(d)) as visit:
+        page = visit.page
+        page.select_option("select[name=facet]", "operation.speed_rpm")
+        page.select_option("select[name=x]", "control.kind")
+        ex = page.locator("section.explorer")
+        assert ex.locator("canvas").count() == 24 and int(ex.get_attribute("data-drawn")) == 48
+        assert ex.locator(".ex-note").inner_text().startswith("24 of 30 panels shown. 48 of 60 points shown.")
+        assert page.evaluate("document.documentElement.scrollWidth") <= 1200
+        assert not visit.errors and not visit.blocked

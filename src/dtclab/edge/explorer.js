@@ -10,6 +10,7 @@
 (function () {
   "use strict";
   var PAD = {left: 58, right: 12, top: 22, bottom: 38};
+  var MAX_PANELS = 24; // most panels drawn (a facet with more values: the first ones, and a note)
 
   function niceTicks(lo, hi, count) {
     if (!(hi > lo)) { return [lo]; }
@@ -118,6 +119,9 @@
       panels[panelOf[key]].rows.push(r);
     });
     panels.sort(function (a, b) { return a.code - b.code; });
+    var allPanels = panels.length;
+    if (panels.length > MAX_PANELS) { panels = panels.slice(0, MAX_PANELS); }
+    rows = [].concat.apply([], panels.map(function (p) { return p.rows; }));
     // ranges shared by the panels
     var x0 = Infinity, x1 = -Infinity, y0 = Infinity, y1 = -Infinity;
     var lo = d.rows.lo ? d.rows.lo[s.metric] : null, hi = d.rows.hi ? d.rows.hi[s.metric] : null;
@@ -145,7 +149,7 @@
       this.plots.textContent = "no point with a value of " + m.key + " in this slice";
     }
     panels.forEach(function (p) { self.panel(p, s, pw, ph, [x0, x1, y0, y1]); });
-    this.titles(s, rows.length);
+    this.titles(s, rows.length, allPanels > panels.length ? panels.length + " of " + allPanels + " panels shown. " : "");
     this.el.dataset.drawn = String(this.drawnCount);
     this.el.dataset.metric = m.key;
   };
@@ -280,6 +284,7 @@
     var host = this.el.getBoundingClientRect();
     var left = ev.clientX - host.left + 14, top = ev.clientY - host.top + 14;
     if (left + this.tip.offsetWidth > host.width) { left = Math.max(0, ev.clientX - host.left - this.tip.offsetWidth - 14); }
+    if (top + this.tip.offsetHeight > host.height) { top = Math.max(0, ev.clientY - host.top - this.tip.offsetHeight - 14); }
     this.tip.style.left = left + "px"; this.tip.style.top = top + "px";
   };
 
@@ -288,7 +293,8 @@
     if (!d.command) { return ""; }
     var parts = [d.command];
     d.axes.forEach(function (a, i) {
-      if (a.set) { parts.push("--set " + a.set[(rows.rep || rows.codes)[i][r]]); }
+      var arg = a.set ? a.set[(rows.rep || rows.codes)[i][r]] : null;
+      if (arg) { parts.push("--set " + arg); }
     });
     return parts.join(" ");
   };
@@ -308,7 +314,7 @@
     } catch (e) { /* the text stays selected for Ctrl-C */ }
   };
 
-  Explorer.prototype.titles = function (s, shown) {
+  Explorer.prototype.titles = function (s, shown, cut) {
     var d = this.data, m = d.metrics[s.metric], self = this;
     var parts = [], fixed = [];
     d.axes.forEach(function (a, i) {
@@ -341,7 +347,7 @@
     }
     var note = shown + " of " + d.n_rows + (d.binned ? " bins (of " + d.n_points + " points: numeric axes binned, " +
       "points are bin medians, whiskers min–max; the command reproduces the point nearest the bin centres)" : " points") + " shown.";
-    this.note.textContent = note;
+    this.note.textContent = cut + note;
   };
 
   Explorer.prototype.pointAt = function (row) {

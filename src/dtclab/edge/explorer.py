@@ -23,8 +23,8 @@ centres).
 
 from __future__ import annotations
 
+import hashlib
 import html
-import itertools
 import json
 import math
 import shlex
@@ -157,7 +157,8 @@ def explorer_data(table: SweepTable, layout: Layout, command: Optional[str] = No
         b = bins.get(a.key)
         labels = b.labels() if b else a.labels()
         pos = list(b.centre) if b else (a.positions().tolist() if a.numeric else None)
-        sets = [set_argument(a.key, v) for v in a.decoded()] if command and a.key in keys else None
+        sets = ([None if v is None else set_argument(a.key, v) for v in a.decoded()]  # None: the base's value
+                if command and a.key in keys else None)
         axes_json.append({"key": a.key, "numeric": a.numeric, "labels": labels, "pos": pos, "set": sets,
                           "binned": b is not None, "size": a.size})
     parts = [f'"codes":[{",".join(_ints(g.codes[a.key]) for a in axes)}]']
@@ -201,9 +202,6 @@ def _select(name: str, label: str, options: list, selected: Any) -> str:
     return f'<label>{html.escape(label)} <select name="{html.escape(name)}">{opts}</select></label>'
 
 
-_COUNTER = itertools.count()
-
-
 def explorer_html(table: SweepTable, layout: Layout, command: Optional[str] = None,
                   command_keys: "Optional[Sequence[str]]" = None, max_rows: Optional[int] = None,
                   metric: Optional[str] = None) -> str:
@@ -231,7 +229,7 @@ def explorer_html(table: SweepTable, layout: Layout, command: Optional[str] = No
     slices = "".join(_select(f"slice:{a.key}", a.key, [("all", "all")] + list(enumerate(labels)),
                              "all" if a.key in roles or len(labels) < 2 else (len(labels) - 1) // 2 if a.numeric else 0)
                      for a, labels in ((a, bins[a.key].labels() if a.key in bins else a.labels()) for a in table.axes))
-    ident = f"explorer-{next(_COUNTER)}"
+    ident = "explorer-" + hashlib.sha256(data.encode()).hexdigest()[:10]  # the same for the same data
     command_row = ('<div class="ex-command"><label for="{0}-cmd">reproduce the point clicked:</label>'
                    '<input id="{0}-cmd" name="command" type="text" readonly value="" '
                    'placeholder="click a point"><button type="button" name="copy">copy</button></div>'

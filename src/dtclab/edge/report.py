@@ -23,6 +23,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
 from markdown_it import MarkdownIt  # noqa: E402
 
 from .. import __version__  # noqa: E402
@@ -67,16 +68,20 @@ def _img(png: bytes, caption: str) -> str:
 
 def _fig_png(fig, tight: bool = True, palette: bool = False) -> bytes:
     """The figure as PNG; ``tight=False`` keeps its own margins (one drawing instead of two);
-    ``palette`` stores 256 colours instead of full RGBA (a third of the size for dense plots)."""
+    ``palette`` (with ``tight=False``) stores 256 colours instead of full RGBA (a third of the
+    size for dense plots)."""
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=100, bbox_inches="tight" if tight else None)
-    plt.close(fig)
-    if palette:
+    if palette and not tight:
         from PIL import Image
 
-        image = Image.open(io.BytesIO(buf.getvalue())).convert("RGB").quantize(256, method=Image.Quantize.FASTOCTREE)
-        buf = io.BytesIO()
-        image.save(buf, format="PNG")
+        fig.set_dpi(100)
+        fig.canvas.draw()
+        image = Image.fromarray(np.asarray(fig.canvas.buffer_rgba())[..., :3])
+        plt.close(fig)
+        image.quantize(256, method=Image.Quantize.FASTOCTREE).save(buf, format="PNG")
+        return buf.getvalue()
+    fig.savefig(buf, format="png", dpi=100, bbox_inches="tight" if tight else None)
+    plt.close(fig)
     return buf.getvalue()
 
 
@@ -222,7 +227,10 @@ def _sweep_sections(d: Path, table, swept: list, progress: Optional[ReportProgre
     if table.num_rows:
         sweep = SweepTable.from_arrow(table, swept, metrics, UNITS)
         spec = _report_table(d)
-        layout = sweep_layout(sweep, spec)
+        try:
+            layout = sweep_layout(sweep, spec)
+        except DtclabInputError as exc:
+            raise DtclabInputError(exc.key, f"{exc.message} (in {d / 'sweep.toml'})") from None
         parts += [_axes_text(sweep), _layout_text(sweep, layout, bool(spec))]
         step("explorer")
         base = d / "base.toml"

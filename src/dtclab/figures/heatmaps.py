@@ -14,12 +14,11 @@ from typing import Optional
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.colors import Normalize  # noqa: E402
 
 from .aggregate import bin_axis, group, stats  # noqa: E402
-from .panels import facet_panels, panel_grid  # noqa: E402
+from .panels import colour_bar, facet_panels, panel_grid  # noqa: E402
 from .smallmultiples import SEQUENTIAL, Figure, aggregation_note  # noqa: E402
 from .sweeplayout import Layout, short_names  # noqa: E402
 from .sweeptable import SweepTable  # noqa: E402
@@ -76,8 +75,7 @@ def heatmaps(table: SweepTable, layout: Layout, metric: str) -> Optional[Figure]
         ax.set_xlabel(names[xa.key], fontsize=8)
     for ax in axes[::panels.columns]:
         ax.set_ylabel(names[ya.key], fontsize=8)
-    cax = fig.add_axes([0.93, axes[-1].get_position().y0, 0.012, axes[0].get_position().y1 - axes[-1].get_position().y0])
-    fig.colorbar(plt.cm.ScalarMappable(norm=norm, cmap=SEQUENTIAL), cax=cax).set_label(f"{metric} [{unit}]", fontsize=8)
+    colour_bar(fig, axes, norm, SEQUENTIAL, f"{metric} [{unit}]")
     title = f"{metric} [{unit}] over {layout.x} × {layout.colour}"
     fig.suptitle(title, fontsize=10)
     notes = [aggregation_note(table, layout).replace("lines: median", "cells: median").replace("; band: min–max", "")]

@@ -17,11 +17,12 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.collections import PolyCollection  # noqa: E402
 from matplotlib.colors import Normalize  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 
 from .aggregate import bin_axis, group, stats  # noqa: E402
-from .panels import facet_panels, panel_grid, x_ticks  # noqa: E402
+from .panels import colour_bar, facet_panels, panel_grid, x_ticks  # noqa: E402
 from .sweeplayout import Layout, short_names  # noqa: E402
 from .sweeptable import SweepTable  # noqa: E402
 
@@ -94,6 +95,7 @@ def small_multiples(table: SweepTable, layout: Layout, metric: str, marker_limit
     for p, ax in enumerate(axes):
         ax.set_title(panels.titles[p], fontsize=8)
         mine = panel_of_line == p
+        polys, poly_colours = [], []
         for c in np.unique(colour_code[mine]):
             sel = np.flatnonzero(mine & (colour_code == c))
             sel = sel[np.argsort(lines.codes[xa.key][sel], kind="stable")]
@@ -101,7 +103,12 @@ def small_multiples(table: SweepTable, layout: Layout, metric: str, marker_limit
             colour = line_rgba[c % len(line_rgba)]
             ax.plot(x, st.median[sel], "-", lw=1.1, color=colour, alpha=0.85 if draw_markers else 1.0)
             if aggregated and np.any(lines.size[sel] > 1):
-                ax.fill_between(x, st.lo[sel], st.hi[sel], color=colour, alpha=0.15, lw=0)
+                ok = np.isfinite(st.lo[sel])
+                polys.append(np.column_stack((np.r_[x[ok], x[ok][::-1]], np.r_[st.hi[sel][ok], st.lo[sel][ok][::-1]])))
+                poly_colours.append(colour)
+        if polys:  # every min–max band of the panel in one collection (one draw call)
+            ax.add_collection(PolyCollection(polys, facecolors=poly_colours, alpha=0.15, lw=0, gid="bands"),
+                              autolim=True)
         if draw_markers:
             rows = np.flatnonzero(panels.groups.of_row == p)
             cc = ca.codes[rows] if ca else np.zeros(len(rows), dtype=np.int32)
@@ -112,9 +119,7 @@ def small_multiples(table: SweepTable, layout: Layout, metric: str, marker_limit
     for ax in axes[::panels.columns]:
         ax.set_ylabel(f"{metric} [{unit}]", fontsize=8)
     if numeric_colour:
-        sm = plt.cm.ScalarMappable(norm=norm, cmap=SEQUENTIAL)
-        cax = fig.add_axes([0.93, axes[-1].get_position().y0, 0.012, axes[0].get_position().y1 - axes[-1].get_position().y0])
-        fig.colorbar(sm, cax=cax).set_label(layout.colour, fontsize=8)
+        colour_bar(fig, axes, norm, SEQUENTIAL, layout.colour)
     if legend:
         handles = [Line2D([], [], marker="o", ls="-", color=rgba[i % len(rgba)], label=lab)
                    for i, lab in enumerate(ca.labels())]
