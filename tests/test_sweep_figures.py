@@ -209,8 +209,7 @@ def test_set_arguments_read_back_as_the_value(key, value):
 
 def test_the_explorer_is_fed_every_point_or_bins_of_every_point():
     table, rows = _table(FOUR_AXES)
-    layout = sweep_layout(table, {})
-    data = json.loads(explorer_data(table, layout, command="dtclab run base.toml"))
+    data = json.loads(explorer_data(table, command="dtclab run base.toml"))
     assert data["n_rows"] == 60 and not data["binned"]
     labels = {a["key"]: a["labels"] for a in data["axes"]}
     keys = list(FOUR_AXES)

@@ -98,12 +98,6 @@ def set_argument(key: str, value: Any) -> str:
     return shlex.quote(f"{key}={text}")
 
 
-def run_command(base_file: "str | Path", values: dict) -> str:
-    """The ``dtclab run`` command of one point: the base scenario and every key's ``--set``."""
-    return " ".join(["dtclab run", shlex.quote(str(base_file))] +
-                    [f"--set {set_argument(k, v)}" for k, v in values.items()])
-
-
 # -- the data ------------------------------------------------------------------------------------
 
 def _numbers(values: np.ndarray) -> str:
@@ -129,22 +123,17 @@ def _bins_for(table: SweepTable, max_rows: int) -> "dict[str, Bins]":
         counts[widest] = max(2, counts[widest] // 2)
 
 
-def explorer_data(table: SweepTable, layout: Layout, command: Optional[str] = None,
-                  command_keys: "Optional[Sequence[str]]" = None, metric: Optional[str] = None,
-                  bins: "Optional[dict[str, Bins]]" = None) -> str:
+def explorer_data(table: SweepTable, command: Optional[str] = None,
+                  command_keys: "Optional[Sequence[str]]" = None, bins: "Optional[dict[str, Bins]]" = None) -> str:
     """The explorer's data as JSON text (safe inside ``<script>``).
 
     Parameters
     ----------
     table : SweepTable
         The rows; every axis is a control, every metric a choice of the metric control.
-    layout : Layout
-        The starting x, colour and facet (the figures' layout).
     command : str, optional
         Start of the command that reproduces a row (``dtclab run out/x/base.toml``); each key of
         ``command_keys`` (default: every axis) is appended as ``--set key=value``. None: no command.
-    metric : str, optional
-        The metric shown first (default: the first).
     bins : dict of str to Bins, optional
         Bins of numeric axes: then the rows are bin combinations (module docstring).
     """
@@ -159,8 +148,7 @@ def explorer_data(table: SweepTable, layout: Layout, command: Optional[str] = No
         pos = list(b.centre) if b else (a.positions().tolist() if a.numeric else None)
         sets = ([None if v is None else set_argument(a.key, v) for v in a.decoded()]  # None: the base's value
                 if command and a.key in keys else None)
-        axes_json.append({"key": a.key, "numeric": a.numeric, "labels": labels, "pos": pos, "set": sets,
-                          "binned": b is not None, "size": a.size})
+        axes_json.append({"key": a.key, "numeric": a.numeric, "labels": labels, "pos": pos, "set": sets})
     parts = [f'"codes":[{",".join(_ints(g.codes[a.key]) for a in axes)}]']
     if bins:
         rep = representatives(g, axes, bins)
@@ -171,14 +159,11 @@ def explorer_data(table: SweepTable, layout: Layout, command: Optional[str] = No
         parts.append(f'"count":{_ints(g.size)}')
     else:  # one row per point, in table order
         parts.append(f'"median":[{",".join(_numbers(table.metrics[m][g.first]) for m in table.metrics)}]')
-    roles = layout.roles()
     head = {
         "n_points": table.n, "n_rows": g.n, "binned": bool(bins),
         "axes": axes_json,
         "metrics": [{"key": m, "unit": table.units.get(m, "")} for m in table.metrics],
         "command": command,
-        "defaults": {"metric": metric or next(iter(table.metrics)), "x": roles["x"], "colour": roles["colour"],
-                     "facet": roles["facet"][0] if roles["facet"] else None},
         "palette": _palettes(),
     }
     text = json.dumps(head, ensure_ascii=False)[:-1] + ',"rows":{' + ",".join(parts) + "}}"
@@ -207,11 +192,13 @@ def explorer_html(table: SweepTable, layout: Layout, command: Optional[str] = No
                   metric: Optional[str] = None) -> str:
     """The explorer section of ``table`` (needs :func:`explorer_head` in the page's head).
 
-    Arguments as :func:`explorer_data`; beyond ``max_rows`` rows (default :data:`MAX_ROWS`) the
-    explorer is fed bins.
+    ``layout`` gives the starting x, colour and facet (the figures' layout), ``metric`` the metric
+    shown first (default: the first); ``command`` and ``command_keys`` as for
+    :func:`explorer_data`; beyond ``max_rows`` rows (default :data:`MAX_ROWS`) the explorer is
+    fed bins.
     """
     bins = _bins_for(table, MAX_ROWS if max_rows is None else max_rows)
-    data = explorer_data(table, layout, command, command_keys, metric, bins)
+    data = explorer_data(table, command, command_keys, bins)
     metrics = list(table.metrics)
     first = metric or metrics[0]
     keys = [a.key for a in table.axes]

@@ -66,22 +66,24 @@ def _img(png: bytes, caption: str) -> str:
     return f'<figure><img alt="{cap}" src="data:image/png;base64,{data}"><figcaption>{cap}</figcaption></figure>'
 
 
-def _fig_png(fig, tight: bool = True, palette: bool = False) -> bytes:
-    """The figure as PNG; ``tight=False`` keeps its own margins (one drawing instead of two);
-    ``palette`` (with ``tight=False``) stores 256 colours instead of full RGBA (a third of the
-    size for dense plots)."""
+def _fig_png(fig) -> bytes:
     buf = io.BytesIO()
-    if palette and not tight:
-        from PIL import Image
-
-        fig.set_dpi(100)
-        fig.canvas.draw()
-        image = Image.fromarray(np.asarray(fig.canvas.buffer_rgba())[..., :3])
-        plt.close(fig)
-        image.quantize(256, method=Image.Quantize.FASTOCTREE).save(buf, format="PNG")
-        return buf.getvalue()
-    fig.savefig(buf, format="png", dpi=100, bbox_inches="tight" if tight else None)
+    fig.savefig(buf, format="png", dpi=100, bbox_inches="tight")
     plt.close(fig)
+    return buf.getvalue()
+
+
+def _palette_png(fig) -> bytes:
+    """A figure that sets its own margins as a 256-colour PNG (one drawing, no tight bounding box;
+    a third of the size of full RGBA for dense plots)."""
+    from PIL import Image
+
+    fig.set_dpi(100)
+    fig.canvas.draw()
+    image = Image.fromarray(np.asarray(fig.canvas.buffer_rgba())[..., :3])
+    plt.close(fig)
+    buf = io.BytesIO()
+    image.quantize(256, method=Image.Quantize.FASTOCTREE).save(buf, format="PNG")
     return buf.getvalue()
 
 
@@ -213,7 +215,7 @@ def _axes_text(table: SweepTable) -> str:
 def _sweep_sections(d: Path, table, swept: list, progress: Optional[ReportProgress]) -> str:
     """The body of a sweep report from its results table."""
     metrics = [m for m in METRIC_KEYS if m in table.column_names]
-    steps = 3 + 2 * len(metrics)
+    steps = 3 + 2 * len(metrics) if table.num_rows else 2
     done = 0
 
     def step(what: str) -> None:
@@ -240,11 +242,11 @@ def _sweep_sections(d: Path, table, swept: list, progress: Optional[ReportProgre
         for i, metric in enumerate(metrics):
             step(f"figures of {metric}")
             fig = small_multiples(sweep, layout, metric)
-            figures = [_img(_fig_png(fig.fig, tight=False, palette=True), f"{fig.title} — {fig.caption}")]
+            figures = [_img(_palette_png(fig.fig), f"{fig.title} — {fig.caption}")]
             step(f"heatmaps of {metric}")
             heat = heatmaps(sweep, layout, metric)
             if heat is not None:
-                figures.append(_img(_fig_png(heat.fig, tight=False, palette=True), f"{heat.title} — {heat.caption}"))
+                figures.append(_img(_palette_png(heat.fig), f"{heat.title} — {heat.caption}"))
             opened = " open" if i == 0 else ""
             parts.append(f"<details{opened}><summary>{html.escape(metric)} [{html.escape(UNITS.get(metric, ''))}]"
                          f"</summary>{''.join(figures)}</details>")

@@ -13,7 +13,6 @@ role given there is kept; the roles left out are filled from the remaining axes)
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Optional, Sequence
 
@@ -46,10 +45,6 @@ class Layout:
     facet: tuple
     aggregated: tuple
 
-    def roles(self) -> dict:
-        """As a dict (what the explorer starts with)."""
-        return {"x": self.x, "colour": self.colour, "facet": list(self.facet), "aggregated": list(self.aggregated)}
-
 
 def choose_layout(table: SweepTable, x: Optional[str] = None, colour: "Optional[str]" = None,
                   facet: "Optional[Sequence[str]]" = None, no_colour: bool = False) -> Layout:
@@ -79,11 +74,6 @@ def choose_layout(table: SweepTable, x: Optional[str] = None, colour: "Optional[
     facet = tuple(facet)
     aggregated = tuple(a.key for a in free if a.key not in facet)
     return Layout(x=x, colour=colour, facet=facet, aggregated=aggregated)
-
-
-def panel_count(table: SweepTable, layout: Layout) -> int:
-    """Upper bound of the panels of a layout (the product of the facet axes' sizes)."""
-    return math.prod(table.axis(k).size for k in layout.facet)
 
 
 def short_names(keys: Sequence[str]) -> dict:
