@@ -170,6 +170,10 @@
     // frame, grid, ticks
     g.font = "11px system-ui, sans-serif"; g.fillStyle = "#222"; g.strokeStyle = "#ddd"; g.lineWidth = 1;
     var yt = niceTicks(range[2], range[3], Math.max(3, Math.round(ih / 50)));
+    if (s.logy && range[3] - range[2] >= 1) { // whole decades on a log scale
+      yt = niceTicks(range[2], range[3], Math.max(3, Math.round(ih / 50))).filter(function (t) { return Math.abs(t - Math.round(t)) < 1e-9; });
+      if (yt.length < 2) { yt = []; for (var e = Math.ceil(range[2]); e <= range[3]; e++) { yt.push(e); } }
+    }
     g.textAlign = "right"; g.textBaseline = "middle";
     yt.forEach(function (t) {
       var py = PAD.top + (1 - (t - range[2]) / (range[3] - range[2])) * ih;
