@@ -237,3 +237,15 @@ def test_the_explorer_is_fed_every_point_or_bins_of_every_point():
     assert data["rows"]["count"][r] == len(members)
     assert data["rows"]["median"][0][r] == pytest.approx(np.median(members), rel=1e-5)
     assert data["rows"]["lo"][0][r] == pytest.approx(min(members), rel=1e-5)
+
+
+def test_figure_titles_name_the_keys_every_point_shares():
+    rows = [dict(r, **{"control.ts": 1e-4}) for r in grid_rows({"operation.speed_rpm": [100.0, 700.0], "control.kind": ["a", "b"]})]
+    for r in rows:
+        r["ripple_factor"] = 0.1
+    table = SweepTable.from_rows(rows, ["operation.speed_rpm", "control.kind", "control.ts"], ["ripple_factor"])
+    fig = small_multiples(table, sweep_layout(table, {}), "ripple_factor")
+    assert fig.title == "ripple_factor [] against operation.speed_rpm — at control.ts = 0.0001"
+    assert fig.fig._suptitle.get_text() == fig.title
+    assert [ax.get_title() for ax in fig.fig.axes] == ["kind = a", "kind = b"]
+    close(fig.fig)

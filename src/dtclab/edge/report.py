@@ -31,6 +31,7 @@ from ..common.errors import DtclabInputError  # noqa: E402
 from ..engine.metrics import METRIC_KEYS  # noqa: E402
 from ..common.outdir import atomic_file  # noqa: E402
 from ..figures.heatmaps import heatmaps  # noqa: E402
+from ..figures.panels import fixed_slice  # noqa: E402
 from ..figures.smallmultiples import small_multiples  # noqa: E402
 from ..figures.sweeplayout import Layout, choose_layout, short_names  # noqa: E402
 from ..figures.sweeptable import SweepTable  # noqa: E402
@@ -199,7 +200,7 @@ def _layout_text(table: SweepTable, layout: Layout, given: bool) -> str:
     if layout.aggregated:
         parts.append("aggregated (median, min–max): " + ", ".join(f"{names[k]} ({table.axis(k).size})"
                                                                  for k in layout.aggregated))
-    fixed = [f"{a.key} = {a.labels()[0]}" for a in table.fixed()]
+    fixed = fixed_slice(table)
     if fixed:
         parts.append("fixed: " + ", ".join(fixed))
     how = "from [report] in sweep.toml" if given else "chosen from the axes; set it with [report] x, colour, facet"

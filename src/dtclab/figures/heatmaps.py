@@ -18,7 +18,7 @@ import numpy as np  # noqa: E402
 from matplotlib.colors import Normalize  # noqa: E402
 
 from .aggregate import bin_axis, group, stats  # noqa: E402
-from .panels import colour_bar, facet_panels, panel_grid  # noqa: E402
+from .panels import colour_bar, facet_panels, panel_grid, slice_title  # noqa: E402
 from .smallmultiples import SEQUENTIAL, Figure, aggregation_note  # noqa: E402
 from .sweeplayout import Layout, short_names  # noqa: E402
 from .sweeptable import SweepTable  # noqa: E402
@@ -77,6 +77,7 @@ def heatmaps(table: SweepTable, layout: Layout, metric: str) -> Optional[Figure]
         ax.set_ylabel(names[ya.key], fontsize=8)
     colour_bar(fig, axes, norm, SEQUENTIAL, f"{metric} [{unit}]")
     title = f"{metric} [{unit}] over {layout.x} × {layout.colour}"
+    title = slice_title(table, title)
     fig.suptitle(title, fontsize=10)
     notes = [aggregation_note(table, layout).replace("lines: median", "cells: median").replace("; band: min–max", "")]
     notes += [f"{a.key} in {bins[a.key].n} bins of its {a.size} values" for a in (xa, ya) if a.key in bins]

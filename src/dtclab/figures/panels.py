@@ -94,6 +94,17 @@ def colour_bar(fig, axes: list, norm, cmap: str, label: str) -> None:
     fig.colorbar(plt.cm.ScalarMappable(norm=norm, cmap=cmap), cax=cax).set_label(label, fontsize=8)
 
 
+def fixed_slice(table: SweepTable) -> list:
+    """The keys every point shares, as ``key = value``."""
+    return [f"{a.key} = {a.labels()[0]}" for a in table.fixed()]
+
+
+def slice_title(table: SweepTable, title: str) -> str:
+    """``title`` with the keys every point shares (``… — at control.ts = 0.0001``)."""
+    fixed = fixed_slice(table)
+    return f"{title} — at {', '.join(fixed)}" if fixed else title
+
+
 def close(fig) -> None:
     """Free a figure's memory."""
     plt.close(fig)

@@ -22,7 +22,7 @@ from matplotlib.colors import Normalize  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 
 from .aggregate import bin_axis, group, stats  # noqa: E402
-from .panels import colour_bar, facet_panels, panel_grid, x_ticks  # noqa: E402
+from .panels import colour_bar, facet_panels, panel_grid, slice_title, x_ticks  # noqa: E402
 from .sweeplayout import Layout, short_names  # noqa: E402
 from .sweeptable import SweepTable  # noqa: E402
 
@@ -126,6 +126,7 @@ def small_multiples(table: SweepTable, layout: Layout, metric: str, marker_limit
         fig.legend(handles=handles, loc="lower center", ncol=min(len(handles), 6), fontsize=7, frameon=False,
                    title=layout.colour, title_fontsize=7)
     title = f"{metric} [{unit}] against {layout.x}" + (f", colour: {layout.colour}" if ca else "")
+    title = slice_title(table, title)
     fig.suptitle(title, fontsize=10)
     notes = [aggregation_note(table, layout)]
     if colour_bins is not None:
