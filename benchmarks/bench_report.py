@@ -5,8 +5,8 @@ base.toml, sweep.toml as ``dtclab sweep`` writes them, smooth made-up metrics); 
 ``write_report`` runs in a fresh Python process, printing its progress, and the benchmark prints
 its wall time (imports included), the size of ``report.html`` and the process's peak memory, each
 against the issue's target (10,000 points: 10 s, 10 MB; 1,000,000 points: 60 s, 1 GB). With
-Debian's chromium present, it also times the explorer in the browser: the page load and a
-redraw after a change of the metric control.
+Debian's chromium present, it also times the explorer in the browser: the page load, a redraw
+after a change of the metric control, and one after a slice that shows every torque.
 
 Axes: speed × torque band × T* × controller (25 × 10 × 10 × 4, and 50 × 50 × 100 × 4).
 
@@ -75,15 +75,17 @@ def _browser(page_path: Path) -> None:
         t0 = time.perf_counter()
         page.goto(page_path.resolve().as_uri(), wait_until="load")
         load = time.perf_counter() - t0
-        redraw = page.evaluate("""() => {
-            const s = document.querySelector('select[name=metric]');
-            s.value = 'switching_frequency_hz';
+        change = """([name, value]) => {
+            const s = document.querySelector(`select[name='${name}']`);
+            s.value = value;
             const t = performance.now();
             s.dispatchEvent(new Event('change', {bubbles: true}));
-            return performance.now() - t; }""")
-        drawn = page.evaluate("document.querySelector('section.explorer').dataset.drawn")
+            return [performance.now() - t, document.querySelector('section.explorer').dataset.drawn]; }"""
+        metric = page.evaluate(change, ["metric", "switching_frequency_hz"])
+        every = page.evaluate(change, ["slice:operation.torque_ref", "all"])
         browser.close()
-    print(f"    browser: page load {load:.2f} s, redraw after a metric change {redraw:.0f} ms ({drawn} points drawn)")
+    print(f"    browser: page load {load:.2f} s; redraw after a metric change {metric[0]:.0f} ms ({metric[1]} points "
+          f"drawn), after slicing every torque {every[0]:.0f} ms ({every[1]} points drawn)")
 
 
 def main() -> None:

@@ -15,9 +15,9 @@ from dtclab.common.errors import DtclabInputError
 from dtclab.edge.explorer import explorer_data, explorer_html, set_argument
 from dtclab.edge.report import sweep_layout
 from dtclab.figures.aggregate import bin_axis, group, representatives, stats
-from dtclab.figures.heatmaps import heatmaps
+from dtclab.figures.heatmaps import Heatmaps
 from dtclab.figures.panels import close
-from dtclab.figures.smallmultiples import small_multiples
+from dtclab.figures.smallmultiples import SmallMultiples, small_multiples
 from dtclab.figures.sweeplayout import choose_layout
 from dtclab.figures.sweeptable import SweepTable
 from dtclab.input.scenario import parse_override
@@ -64,8 +64,10 @@ def test_every_point_of_a_four_axis_sweep_is_in_the_small_multiples_and_the_heat
     # the automatic layout: x and colour the numeric axes, one panel per categorical combination
     assert (layout.x, layout.colour, layout.facet, layout.aggregated) == (
         "operation.speed_rpm", "control.torque_band", ("control.kind", "machine.preset"), ())
+    multiples, maps = SmallMultiples(table, layout), Heatmaps.of(table, layout)  # as the report: one per metric
+    assert maps is not None, "speed × band spans a grid in every panel"
     for metric in METRICS:
-        fig = small_multiples(table, layout, metric)
+        fig = multiples.draw(metric)
         drawn = _drawn_points(fig.fig)
         expected = []
         for r in rows:
@@ -74,16 +76,15 @@ def test_every_point_of_a_four_axis_sweep_is_in_the_small_multiples_and_the_heat
         assert Counter(drawn) == Counter(expected)  # each point once, in the panel of its slice
         titles = {ax.get_title() for ax in fig.fig.axes if ax.get_title()}
         assert titles == {t for t, _, _ in expected}
-        close(fig.fig)
-        heat = heatmaps(table, layout, metric)
-        assert heat is not None, "speed × band spans a grid in every panel"
+        heat = maps.draw(metric)
         cells = []
         for ax in heat.fig.axes:
             for coll in ax.collections:
                 if coll.get_gid() == "cells":
                     cells += [(ax.get_title(), float(v)) for v in coll.get_array().compressed()]
         assert Counter(cells) == Counter((t, y) for t, _, y in expected)
-        close(heat.fig)
+    close(multiples.fig)
+    close(maps.fig)
 
 
 def test_aggregated_axes_are_drawn_as_the_median_line_and_the_min_max_band():

@@ -30,9 +30,9 @@ from .. import __version__  # noqa: E402
 from ..common.errors import DtclabInputError  # noqa: E402
 from ..engine.metrics import METRIC_KEYS  # noqa: E402
 from ..common.outdir import atomic_file  # noqa: E402
-from ..figures.heatmaps import heatmaps  # noqa: E402
+from ..figures.heatmaps import Heatmaps  # noqa: E402
 from ..figures.panels import fixed_slice  # noqa: E402
-from ..figures.smallmultiples import small_multiples  # noqa: E402
+from ..figures.smallmultiples import SmallMultiples  # noqa: E402
 from ..figures.sweeplayout import Layout, choose_layout, short_names  # noqa: E402
 from ..figures.sweeptable import SweepTable  # noqa: E402
 from ..input.sweepspec import check_report  # noqa: E402
@@ -76,13 +76,12 @@ def _fig_png(fig) -> bytes:
 
 def _palette_png(fig) -> bytes:
     """A figure that sets its own margins as a 256-colour PNG (one drawing, no tight bounding box;
-    a third of the size of full RGBA for dense plots)."""
+    a third of the size of full RGBA for dense plots); the figure stays open (it is redrawn)."""
     from PIL import Image
 
     fig.set_dpi(100)
     fig.canvas.draw()
     image = Image.fromarray(np.asarray(fig.canvas.buffer_rgba())[..., :3])
-    plt.close(fig)
     buf = io.BytesIO()
     image.quantize(256, method=Image.Quantize.FASTOCTREE).save(buf, format="PNG")
     return buf.getvalue()
@@ -240,17 +239,21 @@ def _sweep_sections(d: Path, table, swept: list, progress: Optional[ReportProgre
         command = f"dtclab run {shlex.quote(str(base))}" if base.is_file() else None
         parts += ["<h2>Explorer</h2>", explorer_html(sweep, layout, command=command)]
         parts.append("<h2>Every point, per metric</h2>")
+        multiples, maps = SmallMultiples(sweep, layout), Heatmaps.of(sweep, layout)  # drawn once per metric
         for i, metric in enumerate(metrics):
             step(f"figures of {metric}")
-            fig = small_multiples(sweep, layout, metric)
+            fig = multiples.draw(metric)
             figures = [_img(_palette_png(fig.fig), f"{fig.title} — {fig.caption}")]
             step(f"heatmaps of {metric}")
-            heat = heatmaps(sweep, layout, metric)
+            heat = maps.draw(metric) if maps is not None else None
             if heat is not None:
                 figures.append(_img(_palette_png(heat.fig), f"{heat.title} — {heat.caption}"))
             opened = " open" if i == 0 else ""
             parts.append(f"<details{opened}><summary>{html.escape(metric)} [{html.escape(UNITS.get(metric, ''))}]"
                          f"</summary>{''.join(figures)}</details>")
+        plt.close(multiples.fig)
+        if maps is not None:
+            plt.close(maps.fig)
     step("results table")
     header = ["point"] + swept + metrics
     first = table.slice(0, TABLE_ROWS).to_pylist()

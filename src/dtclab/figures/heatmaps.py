@@ -15,6 +15,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import numpy as np  # noqa: E402
+from matplotlib.cm import ScalarMappable  # noqa: E402
 from matplotlib.colors import Normalize  # noqa: E402
 
 from .aggregate import bin_axis, group, stats  # noqa: E402
@@ -35,50 +36,78 @@ def _edges(centres: np.ndarray) -> np.ndarray:
     return np.concatenate(([2 * centres[0] - mid[0]], mid, [2 * centres[-1] - mid[-1]]))
 
 
-def heatmaps(table: SweepTable, layout: Layout, metric: str) -> Optional[Figure]:
-    """Heatmaps of ``metric`` over ``layout.x`` × ``layout.colour`` per panel, or None where the two
-    are not both numeric or do not span a grid in every panel, or the metric has no finite value."""
-    if layout.colour is None:
-        return None
-    xa, ya = table.axis(layout.x), table.axis(layout.colour)
-    values = table.metrics[metric]
-    if not (xa.numeric and ya.numeric and xa.size > 1 and ya.size > 1) or not np.isfinite(values).any():
-        return None
-    bins = {a.key: bin_axis(a, GRID_VALUES) for a in (xa, ya) if a.size > GRID_VALUES}
-    panels = facet_panels(table, layout)
-    facet_axes = [table.axis(k) for k in layout.facet]
-    cells = group(facet_axes + [ya, xa], bins, n_rows=table.n)
-    panel_of_cell = panels.groups.of_row[cells.first]
-    cx, cy = cells.codes[xa.key], cells.codes[ya.key]
-    for p in range(panels.n):  # each panel must fill the grid of its own x and y values
-        mine = panel_of_cell == p
-        nx, ny = len(np.unique(cx[mine])), len(np.unique(cy[mine]))
-        if nx < 2 or ny < 2 or mine.sum() != nx * ny:
+class Heatmaps:
+    """The heatmaps of a table and layout, drawn for one metric after another (the cells are
+    built once; :meth:`draw` sets their values and the colour scale). Build with :meth:`of`."""
+
+    def __init__(self, table: SweepTable, layout: Layout, panels, cells, bins: dict) -> None:
+        self.table, self.layout, self.cells, self.bins = table, layout, cells, bins
+        xa, ya = self.xa, self.ya = table.axis(layout.x), table.axis(layout.colour)
+        self.panel_of_cell = panels.groups.of_row[cells.first]
+        cx, cy = cells.codes[xa.key], cells.codes[ya.key]
+        centres = {a.key: np.asarray(bins[a.key].centre) if a.key in bins else a.positions() for a in (xa, ya)}
+        self.norm = Normalize(0.0, 1.0)
+        self.mappable = ScalarMappable(norm=self.norm, cmap=SEQUENTIAL)
+        self.fig, axes = panel_grid(panels, extra_right=0.08)
+        names = short_names([a.key for a in table.axes])
+        self.meshes = []  # per panel: (mesh, its cells, their row and column in the mesh, its shape)
+        for p, ax in enumerate(axes):
+            mine = np.flatnonzero(self.panel_of_cell == p)
+            ux, uy = np.unique(cx[mine]), np.unique(cy[mine])
+            z = np.ma.masked_all((len(uy), len(ux)))
+            mesh = ax.pcolormesh(_edges(centres[xa.key][ux]), _edges(centres[ya.key][uy]), z, cmap=SEQUENTIAL,
+                                 norm=self.norm, gid="cells")
+            mesh.set_rasterized(True)
+            self.meshes.append((mesh, mine, np.searchsorted(uy, cy[mine]), np.searchsorted(ux, cx[mine]), z.shape))
+            ax.set_title(panels.titles[p], fontsize=8)
+            ax.grid(False)
+        for ax in axes[-panels.columns:]:
+            ax.set_xlabel(names[xa.key], fontsize=8)
+        for ax in axes[::panels.columns]:
+            ax.set_ylabel(names[ya.key], fontsize=8)
+        self.bar = colour_bar(self.fig, axes, self.mappable, "")
+        self.suptitle = self.fig.suptitle("", fontsize=10)
+
+    @classmethod
+    def of(cls, table: SweepTable, layout: Layout) -> "Optional[Heatmaps]":
+        """The heatmaps of ``layout``, or None where x and colour are not both numeric or do not
+        span a grid in every panel."""
+        if layout.colour is None:
             return None
-    st = stats(cells, values)
-    centres = {a.key: np.asarray(bins[a.key].centre) if a.key in bins else a.positions() for a in (xa, ya)}
-    norm = Normalize(np.nanmin(st.median), np.nanmax(st.median))
-    fig, axes = panel_grid(panels, extra_right=0.08)
-    names = short_names([a.key for a in table.axes])
-    unit = table.units.get(metric, "")
-    for p, ax in enumerate(axes):
-        mine = np.flatnonzero(panel_of_cell == p)
-        z = np.full((len(centres[ya.key]), len(centres[xa.key])), np.nan)
-        z[cy[mine], cx[mine]] = st.median[mine]
-        ux, uy = np.unique(cx[mine]), np.unique(cy[mine])
-        mesh = ax.pcolormesh(_edges(centres[xa.key][ux]), _edges(centres[ya.key][uy]),
-                             np.ma.masked_invalid(z[np.ix_(uy, ux)]), cmap=SEQUENTIAL, norm=norm, gid="cells")
-        mesh.set_rasterized(True)
-        ax.set_title(panels.titles[p], fontsize=8)
-        ax.grid(False)
-    for ax in axes[-panels.columns:]:
-        ax.set_xlabel(names[xa.key], fontsize=8)
-    for ax in axes[::panels.columns]:
-        ax.set_ylabel(names[ya.key], fontsize=8)
-    colour_bar(fig, axes, norm, SEQUENTIAL, f"{metric} [{unit}]")
-    title = f"{metric} [{unit}] over {layout.x} × {layout.colour}"
-    title = slice_title(table, title)
-    fig.suptitle(title, fontsize=10)
-    notes = [aggregation_note(table, layout).replace("lines: median", "cells: median").replace("; band: min–max", "")]
-    notes += [f"{a.key} in {bins[a.key].n} bins of its {a.size} values" for a in (xa, ya) if a.key in bins]
-    return Figure(fig, title, "; ".join(n for n in notes if n) or "one cell per point")
+        xa, ya = table.axis(layout.x), table.axis(layout.colour)
+        if not (xa.numeric and ya.numeric and xa.size > 1 and ya.size > 1):
+            return None
+        bins = {a.key: bin_axis(a, GRID_VALUES) for a in (xa, ya) if a.size > GRID_VALUES}
+        panels = facet_panels(table, layout)
+        cells = group([table.axis(k) for k in layout.facet] + [ya, xa], bins, n_rows=table.n)
+        panel_of_cell = panels.groups.of_row[cells.first]
+        cx, cy = cells.codes[xa.key], cells.codes[ya.key]
+        for p in range(panels.n):  # each panel must fill the grid of its own x and y values
+            mine = panel_of_cell == p
+            nx, ny = len(np.unique(cx[mine])), len(np.unique(cy[mine]))
+            if nx < 2 or ny < 2 or mine.sum() != nx * ny:
+                return None
+        return cls(table, layout, panels, cells, bins)
+
+    def draw(self, metric: str) -> Optional[Figure]:
+        """Set the cells to ``metric`` (None where it has no finite value); the figure and its caption."""
+        table, layout = self.table, self.layout
+        st = stats(self.cells, table.metrics[metric])
+        if not np.isfinite(st.median).any():
+            return None
+        lo, hi = np.nanmin(st.median), np.nanmax(st.median)
+        self.norm.vmin, self.norm.vmax = (lo, hi) if hi > lo else (lo - 0.5, lo + 0.5)
+        for mesh, mine, row, col, shape in self.meshes:
+            z = np.full(shape, np.nan)
+            z[row, col] = st.median[mine]
+            mesh.set_array(np.ma.masked_invalid(z))
+        unit = table.units.get(metric, "")
+        self.bar.update_normal(self.mappable)
+        self.bar.set_label(f"{metric} [{unit}]", fontsize=8)
+        title = slice_title(table, f"{metric} [{unit}] over {layout.x} × {layout.colour}")
+        self.suptitle.set_text(title)
+        notes = [aggregation_note(table, layout).replace("lines: median", "cells: median").replace("; band: min–max", "")]
+        notes += [f"{a.key} in {self.bins[a.key].n} bins of its {a.size} values" for a in (self.xa, self.ya)
+                  if a.key in self.bins]
+        return Figure(self.fig, title, "; ".join(n for n in notes if n) or "one cell per point")
+

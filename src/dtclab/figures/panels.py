@@ -87,11 +87,13 @@ def x_ticks(ax, table: SweepTable, x: str) -> None:
         ax.set_xticks(np.arange(0, len(labels), step), labels[::step], rotation=30, ha="right", fontsize=7)
 
 
-def colour_bar(fig, axes: list, norm, cmap: str, label: str) -> None:
-    """A colour bar right of the panels (the space ``panel_grid(extra_right=…)`` left), as tall as they are."""
+def colour_bar(fig, axes: list, mappable, label: str):
+    """A colour bar of ``mappable`` right of the panels (the space ``panel_grid(extra_right=…)``
+    left), as tall as they are."""
     bottom, top = axes[-1].get_position().y0, axes[0].get_position().y1
-    cax = fig.add_axes([0.93, bottom, 0.012, top - bottom])
-    fig.colorbar(plt.cm.ScalarMappable(norm=norm, cmap=cmap), cax=cax).set_label(label, fontsize=8)
+    bar = fig.colorbar(mappable, cax=fig.add_axes([0.93, bottom, 0.012, top - bottom]))
+    bar.set_label(label, fontsize=8)
+    return bar
 
 
 def fixed_slice(table: SweepTable) -> list:

@@ -67,71 +67,112 @@ def aggregation_note(table: SweepTable, layout: Layout) -> str:
     return f"lines: median over {over}; band: min–max"
 
 
+class SmallMultiples:
+    """The small multiples of a table and layout, drawn for one metric after another: the panels,
+    lines, bands and markers are built once (they depend on the axes only) and each
+    :meth:`draw` sets their values (a figure built anew per metric would cost twice the time)."""
+
+    def __init__(self, table: SweepTable, layout: Layout, marker_limit: "int | None" = None) -> None:
+        self.table, self.layout = table, layout
+        self.marker_limit = MARKER_LIMIT if marker_limit is None else marker_limit
+        self.names = short_names([a.key for a in table.axes])
+        panels = self.panels = facet_panels(table, layout)
+        xa = table.axis(layout.x)
+        ca = self.ca = table.axis(layout.colour) if layout.colour else None
+        rgba, norm = colours_of(table, layout.colour)
+        numeric_colour = ca is not None and ca.numeric
+        legend = ca is not None and not ca.numeric
+        fig, axes = panel_grid(panels, extra_right=0.08 if numeric_colour else 0.0,
+                               extra_bottom=0.35 if legend else 0.0)
+        self.fig, self.axes = fig, axes
+        xpos = xa.positions()
+        self.colour_bins = bin_axis(ca, COLOUR_LINES) if numeric_colour and ca.size > COLOUR_LINES else None
+        line_axes = [table.axis(k) for k in layout.facet] + ([ca] if ca else []) + [xa]
+        self.lines = group(line_axes, {ca.key: self.colour_bins} if self.colour_bins else None, n_rows=table.n)
+        panel_of_line = panels.groups.of_row[self.lines.first]
+        colour_code = self.lines.codes[ca.key] if ca else np.zeros(self.lines.n, dtype=np.int32)
+        line_rgba = rgba if self.colour_bins is None else plt.get_cmap(SEQUENTIAL)(norm(np.asarray(self.colour_bins.centre)))
+        aggregated = bool(layout.aggregated) or self.colour_bins is not None
+        self.draw_markers = table.n <= self.marker_limit
+        self.traces: list = []  # per panel: [(Line2D, its groups in x order, their x)], bands, markers, rows
+        for p, ax in enumerate(axes):
+            ax.set_title(panels.titles[p], fontsize=8)
+            mine = panel_of_line == p
+            traces, band_colours = [], []
+            for c in np.unique(colour_code[mine]):
+                sel = np.flatnonzero(mine & (colour_code == c))
+                sel = sel[np.argsort(self.lines.codes[xa.key][sel], kind="stable")]
+                x = xpos[self.lines.codes[xa.key][sel]]
+                colour = line_rgba[c % len(line_rgba)]
+                (line,) = ax.plot(x, np.zeros(len(x)), "-", lw=1.1, color=colour, alpha=0.85 if self.draw_markers else 1.0)
+                traces.append((line, sel, x, aggregated and bool(np.any(self.lines.size[sel] > 1))))
+                if traces[-1][3]:
+                    band_colours.append(colour)
+            bands = None
+            if band_colours:  # every min–max band of the panel in one collection (one draw call)
+                bands = ax.add_collection(PolyCollection([], facecolors=band_colours, alpha=0.15, lw=0, gid="bands"),
+                                          autolim=False)
+            markers, rows = None, None
+            if self.draw_markers:
+                rows = np.flatnonzero(panels.groups.of_row == p)
+                cc = ca.codes[rows] if ca else np.zeros(len(rows), dtype=np.int32)
+                self.x_of_rows = xpos[xa.codes]
+                markers = ax.scatter(self.x_of_rows[rows], np.zeros(len(rows)), s=9, c=rgba[cc % len(rgba)], lw=0,
+                                     zorder=3, gid="points")
+            self.traces.append((traces, bands, markers, rows))
+            x_ticks(ax, table, layout.x)
+        span = (xpos.min(), xpos.max()) if xa.numeric else (-0.5, xa.size - 0.5)
+        pad = 0.03 * (span[1] - span[0]) if xa.numeric and span[1] > span[0] else (0.0 if not xa.numeric else 0.5)
+        axes[0].set_xlim(span[0] - pad, span[1] + pad)
+        for ax in axes[-panels.columns:]:
+            ax.set_xlabel(self.names[layout.x], fontsize=8)
+        if numeric_colour:
+            colour_bar(fig, axes, plt.cm.ScalarMappable(norm=norm, cmap=SEQUENTIAL), layout.colour)
+        if legend:
+            handles = [Line2D([], [], marker="o", ls="-", color=rgba[i % len(rgba)], label=lab)
+                       for i, lab in enumerate(ca.labels())]
+            fig.legend(handles=handles, loc="lower center", ncol=min(len(handles), 6), fontsize=7, frameon=False,
+                       title=layout.colour, title_fontsize=7)
+        self.suptitle = fig.suptitle("", fontsize=10)
+
+    def draw(self, metric: str) -> Figure:
+        """Set every artist to ``metric``; the figure (the same one for every metric) and its caption."""
+        table, layout = self.table, self.layout
+        values = table.metrics[metric]
+        unit = table.units.get(metric, "")
+        st = stats(self.lines, values)
+        shown = [values[np.isfinite(values)], st.lo[np.isfinite(st.lo)], st.hi[np.isfinite(st.hi)]]
+        for traces, bands, markers, rows in self.traces:
+            polys = []
+            for line, sel, x, banded in traces:
+                line.set_ydata(st.median[sel])
+                if banded:
+                    ok = np.isfinite(st.lo[sel])
+                    polys.append(np.column_stack((np.r_[x[ok], x[ok][::-1]], np.r_[st.hi[sel][ok], st.lo[sel][ok][::-1]])))
+            if bands is not None:
+                bands.set_verts(polys)
+            if markers is not None:
+                markers.set_offsets(np.column_stack((self.x_of_rows[rows], values[rows])))
+        finite = np.concatenate(shown)
+        lo, hi = (finite.min(), finite.max()) if finite.size else (0.0, 1.0)
+        pad = 0.05 * (hi - lo) if hi > lo else max(abs(lo) * 0.05, 1e-12)
+        self.axes[0].set_ylim(lo - pad, hi + pad)
+        for ax in self.axes[::self.panels.columns]:
+            ax.set_ylabel(f"{metric} [{unit}]", fontsize=8)
+        title = f"{metric} [{unit}] against {layout.x}" + (f", colour: {layout.colour}" if self.ca else "")
+        title = slice_title(table, title)
+        self.suptitle.set_text(title)
+        notes = [aggregation_note(table, layout)]
+        if self.colour_bins is not None:
+            notes.append(f"one line per bin of {layout.colour} ({self.colour_bins.n} bins of {self.ca.size} values)")
+        notes.append(f"markers: every point ({table.n})" if self.draw_markers else
+                     f"{table.n} points: above {self.marker_limit} the points are not drawn one by one, only the lines")
+        if not finite.size:
+            notes.append(f"no finite value of {metric}")
+        return Figure(self.fig, title, "; ".join(n for n in notes if n))
+
+
 def small_multiples(table: SweepTable, layout: Layout, metric: str, marker_limit: "int | None" = None) -> Figure:
     """Draw ``metric`` against ``layout.x`` in one panel per facet combination; markers for
     every point up to ``marker_limit`` points (default :data:`MARKER_LIMIT`)."""
-    marker_limit = MARKER_LIMIT if marker_limit is None else marker_limit
-    values = table.metrics[metric]
-    unit = table.units.get(metric, "")
-    names = short_names([a.key for a in table.axes])
-    panels = facet_panels(table, layout)
-    xa = table.axis(layout.x)
-    ca = table.axis(layout.colour) if layout.colour else None
-    rgba, norm = colours_of(table, layout.colour)
-    numeric_colour = ca is not None and ca.numeric
-    legend = ca is not None and not ca.numeric
-    fig, axes = panel_grid(panels, extra_right=0.08 if numeric_colour else 0.0,
-                           extra_bottom=0.35 if legend else 0.0)
-    xpos = xa.positions()
-    colour_bins = bin_axis(ca, COLOUR_LINES) if numeric_colour and ca.size > COLOUR_LINES else None
-    line_axes = [table.axis(k) for k in layout.facet] + ([ca] if ca else []) + [xa]
-    lines = group(line_axes, {ca.key: colour_bins} if colour_bins else None, n_rows=table.n)
-    st = stats(lines, values)
-    panel_of_line = panels.groups.of_row[lines.first]
-    colour_code = lines.codes[ca.key] if ca else np.zeros(lines.n, dtype=np.int32)
-    line_rgba = rgba if colour_bins is None else plt.get_cmap(SEQUENTIAL)(norm(np.asarray(colour_bins.centre)))
-    aggregated = bool(layout.aggregated) or colour_bins is not None
-    draw_markers = table.n <= marker_limit
-    for p, ax in enumerate(axes):
-        ax.set_title(panels.titles[p], fontsize=8)
-        mine = panel_of_line == p
-        polys, poly_colours = [], []
-        for c in np.unique(colour_code[mine]):
-            sel = np.flatnonzero(mine & (colour_code == c))
-            sel = sel[np.argsort(lines.codes[xa.key][sel], kind="stable")]
-            x = xpos[lines.codes[xa.key][sel]]
-            colour = line_rgba[c % len(line_rgba)]
-            ax.plot(x, st.median[sel], "-", lw=1.1, color=colour, alpha=0.85 if draw_markers else 1.0)
-            if aggregated and np.any(lines.size[sel] > 1):
-                ok = np.isfinite(st.lo[sel])
-                polys.append(np.column_stack((np.r_[x[ok], x[ok][::-1]], np.r_[st.hi[sel][ok], st.lo[sel][ok][::-1]])))
-                poly_colours.append(colour)
-        if polys:  # every min–max band of the panel in one collection (one draw call)
-            ax.add_collection(PolyCollection(polys, facecolors=poly_colours, alpha=0.15, lw=0, gid="bands"),
-                              autolim=True)
-        if draw_markers:
-            rows = np.flatnonzero(panels.groups.of_row == p)
-            cc = ca.codes[rows] if ca else np.zeros(len(rows), dtype=np.int32)
-            ax.scatter(xpos[xa.codes[rows]], values[rows], s=9, c=rgba[cc % len(rgba)], lw=0, zorder=3, gid="points")
-        x_ticks(ax, table, layout.x)
-    for ax in axes[-panels.columns:]:
-        ax.set_xlabel(names[layout.x], fontsize=8)
-    for ax in axes[::panels.columns]:
-        ax.set_ylabel(f"{metric} [{unit}]", fontsize=8)
-    if numeric_colour:
-        colour_bar(fig, axes, norm, SEQUENTIAL, layout.colour)
-    if legend:
-        handles = [Line2D([], [], marker="o", ls="-", color=rgba[i % len(rgba)], label=lab)
-                   for i, lab in enumerate(ca.labels())]
-        fig.legend(handles=handles, loc="lower center", ncol=min(len(handles), 6), fontsize=7, frameon=False,
-                   title=layout.colour, title_fontsize=7)
-    title = f"{metric} [{unit}] against {layout.x}" + (f", colour: {layout.colour}" if ca else "")
-    title = slice_title(table, title)
-    fig.suptitle(title, fontsize=10)
-    notes = [aggregation_note(table, layout)]
-    if colour_bins is not None:
-        notes.append(f"one line per bin of {layout.colour} ({colour_bins.n} bins of {ca.size} values)")
-    notes.append(f"markers: every point ({table.n})" if draw_markers else
-                 f"{table.n} points: above {marker_limit} the points are not drawn one by one, only the lines")
-    return Figure(fig, title, "; ".join(n for n in notes if n))
-
+    return SmallMultiples(table, layout, marker_limit).draw(metric)
