@@ -3,8 +3,9 @@
 Each sweep directory is written without simulating (``tests/synthetic_sweep.py``: results.parquet,
 base.toml, sweep.toml as ``dtclab sweep`` writes them, smooth made-up metrics); then
 ``write_report`` runs in a fresh Python process, printing its progress, and the benchmark prints
-its wall time (imports included), the size of ``report.html`` and the process's peak memory, each
-against the issue's target (10,000 points: 10 s, 10 MB; 1,000,000 points: 60 s, 1 GB). With
+its wall time (imports included) and CPU time (on a shared host the wall time grows with the other
+processes' load; the CPU time hardly does), the size of ``report.html`` and the process's peak
+memory, each against the issue's target (10,000 points: 10 s, 10 MB; 1,000,000 points: 60 s, 1 GB). With
 Debian's chromium present, it also times the explorer in the browser: the page load, a redraw
 after a change of the metric control, and one after a slice that shows every torque.
 
@@ -44,22 +45,24 @@ def progress(done, total, what):
     print(f"    [{done + 1:2d}/{total}] {time.perf_counter() - t0:6.1f} s  {what}", flush=True)
 write_report(sys.argv[1], progress=progress)
 print(f"    done   {time.perf_counter() - t0:6.1f} s", flush=True)
-print(f"peak {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024}", flush=True)  # kB on Linux
+use = resource.getrusage(resource.RUSAGE_SELF)
+print(f"peak {use.ru_maxrss * 1024} {use.ru_utime + use.ru_stime}", flush=True)  # ru_maxrss in kB on Linux
 """
 
 
-def _report(d: Path) -> int:
-    """Run the report in a fresh process, echo its progress; its peak resident memory [bytes]."""
-    peak = 0
+def _report(d: Path) -> tuple:
+    """Run the report in a fresh process, echo its progress; its peak resident memory [bytes]
+    and its CPU time [s]."""
+    peak, cpu = 0, 0.0
     with subprocess.Popen([sys.executable, "-c", _CHILD, str(d)], stdout=subprocess.PIPE, text=True) as proc:
         for line in proc.stdout:
             if line.startswith("peak "):
-                peak = int(line.split()[1])
+                peak, cpu = int(line.split()[1]), float(line.split()[2])
             else:
                 print(line, end="")
     if proc.returncode:
         raise SystemExit(f"dtclab report failed (exit code {proc.returncode})")
-    return peak
+    return peak, cpu
 
 
 def _browser(page_path: Path) -> None:
@@ -105,10 +108,11 @@ def main() -> None:
             print(f"{n:,} points ({' × '.join(str(len(v)) for v in axes.values())}): synthetic sweep directory "
                   f"written in {time.perf_counter() - t0:.1f} s; dtclab report:")
             t0 = time.perf_counter()
-            peak = _report(d)
+            peak, cpu = _report(d)
             wall = time.perf_counter() - t0
             size = (d / "report.html").stat().st_size
-            print(f"  time  {wall:6.1f} s    target ≤ {t_max:g} s   ({wall / t_max:.0%} of it)")
+            print(f"  time  {wall:6.1f} s    target ≤ {t_max:g} s   ({wall / t_max:.0%} of it); CPU {cpu:.1f} s "
+                  f"(wall / CPU {wall / cpu:.2f}: above 1, the process waited for a core)")
             print(f"  size  {size / 1e6:6.2f} MB" + (f"   target ≤ {size_max / 1e6:g} MB   ({size / size_max:.0%} of it)"
                                                       if size_max else ""))
             print(f"  peak  {peak / 1e6:6.0f} MB" + (f"   target ≤ {mem_max / 1e9:g} GB   ({peak / mem_max:.0%} of it)"
