@@ -98,6 +98,9 @@ def test_sweep_report_html_and_explorer_in_the_browser(tmp_path):
                             [f"--set {k}={match[0][k]!r}" if isinstance(match[0][k], float) else f"--set {k}={match[0][k]}"
                              for k in FOUR_AXES])
         assert command == expected
+        page.click("button[name=copy]")  # selects the command (and copies it where a clipboard is)
+        assert page.evaluate("(() => { const e = document.activeElement; return [e.name, e.selectionStart, "
+                             "e.selectionEnd]; })()") == ["command", 0, len(expected)]
         page.mouse.move(5, 5)
         assert not tip.is_visible()
         assert not visit.errors, visit.errors
