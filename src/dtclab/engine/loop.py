@@ -118,8 +118,11 @@ def speed_cache(m, mech, omega_m: float, ts: float):
 
 @numba.njit(cache=True)
 def run_builtin(k_start: int, k_end: int, m, mech, sens, vdc: float, ts: float, delay: int,
-                ref_times, ref_values, cp, cstate, samples, plans, pst, seg, log) -> None:
+                ref_periods, ref_values, cp, cstate, samples, plans, pst, seg, log) -> None:
     """Periods ``k_start … k_end − 1`` with a built-in controller: the period loop of DESIGN.md §2.
+
+    The torque reference is ``ref_values[i]`` from period ``ref_periods[i]`` on (the first period
+    that sees each step, :func:`dtclab.input.timeline.first_periods`).
 
     ``cstate``, ``samples``, ``pst`` are one-record arrays; ``plans`` has one record per period
     plus one (a delayed decision writes ahead); ``log`` one row per period.
@@ -130,7 +133,7 @@ def run_builtin(k_start: int, k_end: int, m, mech, sens, vdc: float, ts: float, 
     phi_ts, gain, md = speed_cache(m, mech, p.omega_m, ts)
     i_ref = 0
     for k in range(k_start, k_end):
-        while i_ref + 1 < ref_times.shape[0] and ref_times[i_ref + 1] <= k * ts:
+        while i_ref + 1 < ref_periods.shape[0] and ref_periods[i_ref + 1] <= k:
             i_ref += 1
         t_ref = ref_values[i_ref]
         prev = plans[k - 1] if k > 0 else plans[0]

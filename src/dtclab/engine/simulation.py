@@ -25,6 +25,7 @@ from ..model.propagation import torque as plant_torque
 from ..common.records import CONTROLLER_STATE_DTYPE, LOG_DTYPE, MAX_PLAN_SEGMENTS, PLANT_STATE_DTYPE, SEGMENT_DTYPE
 from .result import Result, Waveforms
 from ..input.scenario import Scenario, load_scenario
+from ..input.timeline import first_periods
 from ..model.sensing import IDEAL_SENSORS, SensorParams, seed_noise
 from ..model.steady import steady_state
 from .trajectory import evaluate_at
@@ -81,6 +82,7 @@ class _Run:
                                      float(self.plant.pp))
         self.sens = _sensor_params(sc)
         self.ref_times, self.ref_values = _reference(sc)
+        self.ref_periods = first_periods(self.ref_times, self.ts)
         psi_s0, psi_r0 = initial_state(sc)
         self.psi_hat0 = psi_s0
         self.pst = np.zeros(1, PLANT_STATE_DTYPE)
@@ -101,7 +103,7 @@ def _run_compiled(run: _Run, progress: Optional[ProgressFn]) -> None:
     cstate = np.zeros(1, CONTROLLER_STATE_DTYPE)
     for k0 in range(0, run.n, CHUNK_PERIODS):
         k1 = min(k0 + CHUNK_PERIODS, run.n)
-        run_builtin(k0, k1, run.m, run.mech, run.sens, run.vdc, run.ts, run.delay, run.ref_times,
+        run_builtin(k0, k1, run.m, run.mech, run.sens, run.vdc, run.ts, run.delay, run.ref_periods,
                     run.ref_values, cp, cstate, run.samples, run.plans, run.pst, run.seg, run.log)
         if progress is not None:
             progress(k1, run.n)
@@ -143,7 +145,7 @@ def _run_python(run: _Run, controller: Controller, progress: Optional[ProgressFn
 
     def decide(k: int) -> None:
         nonlocal i_ref
-        while i_ref + 1 < run.ref_times.size and run.ref_times[i_ref + 1] <= k * run.ts:
+        while i_ref + 1 < run.ref_periods.size and run.ref_periods[i_ref + 1] <= k:
             i_ref += 1
         t_ref = float(run.ref_values[i_ref])
         smp = run.samples[0]
