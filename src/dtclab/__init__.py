@@ -1,5 +1,9 @@
 """dtclab: simulate, compare and tune direct torque control of induction-motor drives."""
 
+from .common.kernelcache import use_source_keyed_cache
+
+use_source_keyed_cache()  # before any kernel module is imported: the cache is keyed on the source
+
 from .control import BuiltinController, Controller, Measurement
 from .common.errors import DtclabInputError, DtclabRunError
 from .model.machine import MachineParams, machine_preset, preset_names
