@@ -20,7 +20,7 @@ import numba
 from numba.core.caching import NullCache
 
 import dtclab
-from dtclab.common.kernelcache import MARKER, prune, use_source_keyed_cache
+from dtclab.common.kernelcache import KERNEL_PARTS, MARKER, prune, use_source_keyed_cache
 
 PACKAGE = Path(dtclab.__file__).parent
 HASH_DIR = re.compile(r"^dtclab-[0-9a-f]{16}$")
@@ -43,6 +43,7 @@ def test_every_kernel_caches_in_the_directory_of_this_source_version():
     kernels = list(_dtclab_kernels())
     assert len(kernels) > 40
     for k in kernels:
+        assert k.py_func.__module__.split(".")[1] in KERNEL_PARTS, k  # its source is part of the key
         assert not isinstance(k._cache, NullCache), k  # cache=True everywhere
         assert Path(k._cache._cache_path).parent == current, (k, k._cache._cache_path)
 
@@ -89,6 +90,11 @@ def test_an_edited_callee_in_another_module_is_recompiled_in_a_fresh_process(tmp
     assert v2 == 4, "the caller still ran the callee's old machine code"
     assert (hits2, misses2) == (0, 1) and dir2 != dir1 and dir2.parent == cache
     assert dir1.is_dir()  # the previous version's directory is recent: kept
+
+    study = root / "dtclab" / "studies" / "common.py"  # compiled code never calls the studies
+    study.write_text(study.read_text() + "\n# an edit\n")
+    v3, hits3, _, dir3 = _probe(root, cache)
+    assert (v3, hits3, dir3) == (4, 1, dir2)  # nothing recompiled
 
 
 def _cache_dir_in_child() -> str:

@@ -2,5 +2,6 @@
 of the compiled engine and controllers, and whole-or-nothing result files and directories.
 
 Modules: ``errors`` (DtclabInputError, DtclabRunError), ``records`` (numpy structured dtypes the
-kernels read and write), ``outdir`` (atomic files and directories, the ``.dtclab`` marker).
+kernels read and write), ``outdir`` (atomic files and directories, the ``.dtclab`` marker),
+``kernelcache`` (the numba cache directory keyed on the source compiled code can reach).
 """

@@ -2,10 +2,13 @@
 
 Every kernel is compiled with ``cache=True``. numba checks a cached function against its *own*
 source file only: a cached function that calls a kernel of another module keeps the old machine
-code after that module is edited. dtclab therefore keys the whole cache on a hash of all its own
-source files: :func:`use_source_keyed_cache` (called first thing by ``dtclab/__init__.py``, before
-any kernel is decorated) points numba's cache directory at ``<base>/dtclab-<hash>``, so any edited
-source means a fresh directory and a full recompile, and an unchanged source finds its kernels.
+code after that module is edited. dtclab therefore keys the whole cache on a hash of its own source
+files that compiled code can reach — the parts :data:`KERNEL_PARTS` (by the layering, kernels live in
+``model``, ``control`` and ``engine`` and use only what those import) — :func:`use_source_keyed_cache`
+(called first thing by ``dtclab/__init__.py``, before any kernel is decorated) points numba's cache
+directory at ``<base>/dtclab-<hash>``: an edited source means a fresh directory and a full recompile,
+an unchanged one finds its kernels, and an edit of the runs, studies, figures or the edge (which
+compiled code never calls) recompiles nothing.
 
 ``<base>`` is the first writable of: ``$NUMBA_CACHE_DIR`` when the user set it (a subdirectory per
 hash is made inside it), ``dtclab/__pycache__/numba`` next to the package, the user's cache
@@ -38,14 +41,17 @@ KEEP_RECENT = 4
 #: Hash directories used this recently are kept [s].
 KEEP_SECONDS = 24 * 3600.0
 
+#: The parts of the package whose source compiled code can reach (what the kernels' parts import).
+KERNEL_PARTS = ("common", "model", "control", "input", "engine")
+
 _NAME = re.compile(r"^dtclab-[0-9a-f]{16}$")
 PACKAGE_DIR = Path(__file__).resolve().parent.parent
 
 
 def source_hash(package_dir: Path = PACKAGE_DIR) -> str:
-    """16 hex digits of the SHA-256 of every ``.py`` file of the package (relative path and bytes)."""
+    """16 hex digits of the SHA-256 of every ``.py`` file of :data:`KERNEL_PARTS` (relative path and bytes)."""
     h = hashlib.sha256()
-    for path in sorted(package_dir.rglob("*.py")):
+    for path in sorted(p for part in KERNEL_PARTS for p in (package_dir / part).rglob("*.py")):
         if "__pycache__" in path.relative_to(package_dir).parts:
             continue
         h.update(path.relative_to(package_dir).as_posix().encode())
