@@ -11,6 +11,8 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
+import dtclab
+
 from dtclab.edge.cli import app
 from dtclab.engine.metrics import METRIC_KEYS
 
@@ -24,7 +26,10 @@ def test_run_writes_metrics_scenario_waveforms_and_figure(tmp_path):
     assert res.exit_code == 0, res.output
     metrics = json.loads((out / "metrics.json").read_text())
     assert set(METRIC_KEYS) <= set(metrics)
-    assert 0.0 < metrics["ripple_factor"] < 5.0
+    # the metrics of the scenario it states, as the library computes them (JSON round-trips floats exactly)
+    direct = dtclab.simulate(dtclab.load_scenario(None, {"operation.duration": 0.03, "operation.settle": 0.02}))
+    assert {k: metrics[k] for k in METRIC_KEYS} == {k: direct.metrics[k] for k in METRIC_KEYS}
+    assert direct.metrics["ripple_factor"] > 0.1  # a real run (0.92 here), not an empty one
     sc = tomllib.loads((out / "scenario.toml").read_text())
     assert sc["control"]["kind"] == "conventional" and sc["operation"]["duration"] == 0.03
     assert sc["control"]["flux_ref"] == 0.65  # fully resolved

@@ -121,25 +121,33 @@ def test_mirrored_vectors_give_the_mirror_image(kind):
     assert abs(b["torque_mean"] + 20.0) < 0.5 and abs(a["torque_mean"] - 20.0) < 0.5
 
 
-def test_negative_torque_near_standstill_uses_the_reverse_vectors():
+@pytest.mark.parametrize("torque_ref, direction", [(10.0, "forward"), (-10.0, "reverse")])
+def test_near_standstill_the_torque_sign_picks_forward_or_reverse_vectors(torque_ref, direction):
+    """At 20 rpm the zero vector raises a negative torque (S0 > 0), so the duty-ratio controller must use
+    the mirrored U_(k−1), U_(k−2); for a positive torque Shyu's Table I U_(k+1), U_(k+2). Measured: every
+    active vector of the window is of the expected family, none of the other."""
     res = dtclab.simulate(_shyu_scenario(**{"control.kind": "shyu", "operation.speed_rpm": 20.0,
-                                            "operation.torque_ref": -10.0}))
-    assert abs(res.metrics["torque_mean"] + 10.0) < 0.5
+                                            "operation.torque_ref": torque_ref}))
+    assert abs(res.metrics["torque_mean"] - torque_ref) < 0.05  # measured 0.0003 and 0.0016 N·m
     lg = res.log[400:]
-    forward = {((s % 6) + 1) for s in range(6)}
-    reverse_used = np.mean([v == ((s - 2) % 6) + 1 or v == ((s - 3) % 6) + 1 for s, v in zip(lg["sector"], lg["vector"])])
-    assert reverse_used > 0.5 and forward
+    wrap = lambda k: (k - 1) % 6 + 1  # noqa: E731
+    forward = np.mean([v in (wrap(s + 1), wrap(s + 2)) for s, v in zip(lg["sector"], lg["vector"])])
+    reverse = np.mean([v in (wrap(s - 1), wrap(s - 2)) for s, v in zip(lg["sector"], lg["vector"])])
+    assert (forward, reverse) == ((1.0, 0.0) if direction == "forward" else (0.0, 1.0))
 
 
 @pytest.mark.parametrize("kind", ["shyu", "kang_sul"])
 def test_duty_plan_with_delay_applies_in_the_next_period(kind):
+    """The on-time decided from period k's samples is the active time the engine applies in period
+    k+1 (summed over the recorded segments), and not the one of period k (measured ≥ 0.67 µs apart)."""
     res = dtclab.simulate(_shyu_scenario(**{"control.kind": kind, "control.delay": 1}))
     ts = 300e-6
+    seg = res.segments
+
+    def active_time(k):
+        inside = (seg["t"] >= k * ts - 1e-15) & (seg["t"] < (k + 1) * ts - 1e-15) & (seg["state"] != 0) & (seg["state"] != 7)
+        return seg["dt"][inside].sum()
+
     for k in range(500, 520):
-        assert res.log["t_apply"][k] == pytest.approx((k + 1) * ts)
-        plan = res.plans[k + 1]
-        active = [d for v, d in zip(plan["vec"][: plan["n"]], plan["dur"][: plan["n"]]) if v != 0]
-        assert sum(active) == pytest.approx(res.log["on_time"][k], abs=1e-15)
-        seg = res.segments
-        inside = (seg["t"] >= (k + 1) * ts - 1e-15) & (seg["t"] < (k + 2) * ts - 1e-15) & (seg["state"] != 0) & (seg["state"] != 7)
-        assert seg["dt"][inside].sum() == pytest.approx(res.log["on_time"][k], abs=1e-12)
+        assert active_time(k + 1) == pytest.approx(res.log["on_time"][k], abs=1e-12)
+        assert abs(active_time(k) - res.log["on_time"][k]) > 1e-7

@@ -10,7 +10,7 @@ from scipy.integrate import solve_ivp
 
 import dtclab
 from dtclab.control import BuiltinController, control_params
-from dtclab.model.inverter import STATE_OF_VECTOR, resolve_state
+from dtclab.model.inverter import STATE_OF_VECTOR
 from dtclab.engine.simulation import initial_state
 
 TS = 100e-6
@@ -57,15 +57,17 @@ def test_plan_from_period_k_applies_after_the_delay(delay):
 
 
 def test_builtin_decision_applies_one_period_later():
+    """The vector decided in period k is the switching state of period k+1; a zero vector is the zero
+    state (000 or 111) one commutation away at most from the state that ends period k (DESIGN.md §2)."""
     res = dtclab.simulate(_scenario())
-    log = res.log
-    prev = 0
+    vec = res.log["vector"]
     for k in range(100, 180):
+        before = _state_at(res, (k + 1) * TS - 0.25 * TS)  # the state that ends period k
         st = _state_at(res, (k + 1) * TS + 0.25 * TS)
-        expected = resolve_state(int(log["vector"][k]), prev)
+        v = int(vec[k])
+        expected = STATE_OF_VECTOR[v] if v != 0 else (0b000 if bin(before).count("1") <= 1 else 0b111)
         assert st == expected
-        assert log["t_apply"][k] == pytest.approx((k + 1) * TS)
-        prev = st
+    assert np.count_nonzero(vec[100:180] != vec[101:181]) > 20  # decisions change: an off-by-one would show
 
 
 def test_samples_are_taken_at_their_scheduled_instants():
@@ -184,11 +186,13 @@ class Alternating:
 
 
 def test_empty_plan_segments_do_not_switch():
-    with_empty = dtclab.simulate(_scenario(), controller=Alternating(True)).metrics["switching_frequency_hz"]
-    without = dtclab.simulate(_scenario(), controller=Alternating(False)).metrics["switching_frequency_hz"]
+    # a window from inside period 100 to inside period 199: the period starts 101 … 199 lie in it
+    over = {"operation.settle": 100.5 * TS, "operation.duration": 199.5 * TS}
+    with_empty = dtclab.simulate(_scenario(**over), controller=Alternating(True)).metrics["switching_frequency_hz"]
+    without = dtclab.simulate(_scenario(**over), controller=Alternating(False)).metrics["switching_frequency_hz"]
     assert with_empty == without
-    # 110 -> 111 -> 110: one leg, twice per two periods
-    assert without == pytest.approx(2 / (2 * TS) / 6, rel=1e-2)
+    # 110 -> 111 -> 110: one leg commutes at every one of the 99 period starts in the window
+    assert without == pytest.approx(99 / (6 * (199.5 * TS - 100.5 * TS)), rel=1e-12)
 
 
 def test_state_at_keeps_the_order_of_the_times():

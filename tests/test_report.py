@@ -1,4 +1,5 @@
-"""HTML reports, checked in headless Chromium: no console errors, every figure has ink."""
+"""HTML reports: their content (always), and in headless Chromium no console errors and every figure
+has ink (skipped where Chromium is missing, unless DTCLAB_REQUIRE_BROWSER=1)."""
 
 from __future__ import annotations
 
@@ -16,9 +17,6 @@ from dtclab.runs.sweep import run_sweep
 from dtclab.input.sweepspec import load_sweep
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
-if CHROMIUM is None and os.environ.get("DTCLAB_REQUIRE_BROWSER") != "1":
-    pytest.skip("Debian's chromium is not installed (CI installs it and sets DTCLAB_REQUIRE_BROWSER=1)",
-                allow_module_level=True)
 
 _INK = """
 async () => {
@@ -44,6 +42,11 @@ async () => {
 
 
 def _check_in_browser(page_path: Path, min_images: int) -> None:
+    """Load the page in headless Chromium: no console error, every image loaded and not blank. The
+    HTML assertions of each test run before this, with or without a browser."""
+    if CHROMIUM is None and os.environ.get("DTCLAB_REQUIRE_BROWSER") != "1":
+        pytest.skip("HTML checked; the in-browser part needs Debian's chromium (CI installs it and sets "
+                    "DTCLAB_REQUIRE_BROWSER=1)")
     from playwright.sync_api import sync_playwright
 
     assert CHROMIUM is not None, "chromium is required (DTCLAB_REQUIRE_BROWSER=1)"

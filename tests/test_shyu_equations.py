@@ -88,6 +88,41 @@ def test_eq22_symmetric_pattern_mean_square():
         assert ripple_peak(s1, s0, tp) == pytest.approx(float(peak.subs({S1: s1, S0: s0, tsp: tp})), rel=1e-12)
 
 
+def _kang_sul_on_time():
+    """Eq. (9) derived: the stationary on-time of eq. (7) (the other root is t_s = t_sp)."""
+    sol = sp.solve(sp.diff(_sawtooth_msq(), ts), ts)
+    return [s for s in sol if sp.simplify(s - tsp) != 0][0]
+
+
+def test_kang_sul_iteration_with_constant_slopes_converges_to_the_eq12_triangle():
+    """With constant slopes e_(n+1) = e_n + (S1 − S0)·t_s(e_n) + S0·t_sp, t_s from eq. (9), is affine with
+    slope S0/(2S1 − S0) ∈ (−1, 0); its fixed point e* = S0·S1·t_sp/(2(S1 − S0)), where the sawtooth's
+    mean square (eq. 7) is eq. (12). Derived here; the study's iteration checked against it."""
+    from dtclab.studies.shyu2010 import kang_sul_fixed_point
+
+    e = sp.Symbol("e", real=True)
+    t_on = _kang_sul_on_time()
+    step = e + (S1 - S0) * t_on.subs(e0, e) + S0 * tsp
+    slope = sp.simplify(sp.diff(step, e))
+    assert sp.simplify(sp.diff(step, e, 2)) == 0  # affine
+    assert sp.simplify(slope - S0 / (2 * S1 - S0)) == 0
+    (e_star,) = sp.solve(sp.Eq(step, e), e)
+    assert sp.simplify(e_star - S0 * S1 * tsp / (2 * (S1 - S0))) == 0
+    msq = sp.simplify(_sawtooth_msq().subs(ts, t_on).subs(e0, e_star))
+    eq12 = tsp**2 * S1**2 * S0**2 / (12 * (S1 - S0) ** 2)
+    assert sp.simplify(msq - eq12) == 0
+    f_slope, f_e, f_msq = (sp.lambdify((S1, S0, tsp), x, "math") for x in (slope, e_star, eq12))
+    rng = random.Random(2)
+    for _ in range(30):
+        s1, s0, tp = rng.uniform(1e2, 1e5), -rng.uniform(1e2, 1e5), rng.uniform(1e-4, 5e-4)
+        fp = kang_sul_fixed_point(s1, s0, tp)
+        assert -1.0 < fp["factor"] < 0.0
+        assert fp["factor"] == pytest.approx(f_slope(s1, s0, tp), rel=1e-12)
+        assert fp["e_fixed"] == pytest.approx(f_e(s1, s0, tp), rel=1e-9)  # 200 iterations of the code's map
+        assert fp["rms_fixed"] ** 2 == pytest.approx(f_msq(s1, s0, tp), rel=1e-9)
+        assert fp["rms_eq12"] ** 2 == pytest.approx(f_msq(s1, s0, tp), rel=1e-12)
+
+
 def test_eqs5_6_torque_slopes_sign_of_the_resistive_term():
     """dT/dt of T = k Im(ψs conj ψr) under the model: the Rs term has the same sign as the Rr term."""
     a, b, c, d, ur, ui, w = sp.symbols("a b c d u_r u_i omega", real=True)
