@@ -56,12 +56,22 @@ def test_predictive_with_ideal_samples_matches_the_no_delay_controller(speed):
 
 
 @pytest.mark.parametrize("speed", [100.0, 1300.0])
-def test_extrapolating_predictor_ignores_the_models_parameters(speed):
+def test_extrapolating_predictor_is_unaffected_by_the_models_rotor_resistance_and_inductances(speed):
+    """Eq. (13) uses no machine parameter and the voltage-model estimator only Rs: with the
+    controller's Rr or inductances off by ±50 % the run is bit-identical."""
     nominal = _run(control__kind="predictive", operation__speed_rpm=speed)["ripple_factor"]
     for factors in ({"Rr": 0.5}, {"Rr": 1.5}, {"Ls": 0.5, "Lr": 0.5, "Lm": 0.5}, {"Ls": 1.5, "Lr": 1.5, "Lm": 1.5}):
         over = {f"control__model_scale__{k}": v for k, v in factors.items()}
-        assert _run(control__kind="predictive", operation__speed_rpm=speed, **over)["ripple_factor"] == \
-            pytest.approx(nominal, rel=1e-3)
+        assert _run(control__kind="predictive", operation__speed_rpm=speed, **over)["ripple_factor"] == nominal
+
+
+@pytest.mark.parametrize("speed", [100.0, 1300.0])
+def test_the_controllers_stator_resistance_does_matter(speed):
+    """R̂s enters the voltage-model flux estimator (eq. 3) and the summarized flux prediction: with
+    R̂s × 1.5 δ rises, measured 25.0 → 27.0 % at 100 rpm and 30.5 → 32.5 % at 1300 rpm (× 1.08, × 1.065)."""
+    nominal = _run(control__kind="predictive", operation__speed_rpm=speed)["ripple_factor"]
+    off = _run(control__kind="predictive", operation__speed_rpm=speed, control__model_scale__Rs=1.5)["ripple_factor"]
+    assert 1.03 * nominal < off < 1.15 * nominal
 
 
 def test_model_based_predictor_depends_on_the_models_inductances():
@@ -78,21 +88,55 @@ def test_flux_prediction_matters_at_high_speed():
     assert none["ripple_factor"] > 1.1 * summ
 
 
-def test_study_reproduces_the_claims_and_writes_its_files(reproduced):
+def test_study_writes_its_files(reproduced):
     out, summaries = reproduced
-    summary = summaries["kaboli2008"]
     d = out / "kaboli2008"
     data = json.loads((d / "results.json").read_text())
-    assert set(data) >= {"cases", "assumptions"}
-    cases = {(c["controller"], c["speed_rpm"]): c for c in data["cases"]}
+    assert set(data) >= {"cases", "variants", "sensitivity", "robustness", "claims", "assumptions", "verdict_rules"}
+    assert data == json.loads(json.dumps(summaries["kaboli2008"], allow_nan=False))  # the summary, as written
     for c in data["cases"]:
         assert set(c) >= {"controller", "speed_rpm", "ripple_factor", "switching_frequency_hz", "torque_mean",
-                          "paper_ripple_factor"}
-    for speed in (100.0, 1300.0):  # the predictive controller cuts δ by at least a quarter
-        assert cases[("predictive", speed)]["ripple_factor"] <= 0.75 * cases[("conventional", speed)]["ripple_factor"]
-    assert abs(cases[("conventional", 100.0)]["ripple_factor"] - 0.38) <= 0.05
-    table = (d / "table.md").read_text()
-    assert "| 100 rpm | conventional |" in table and "not reached" in table and "Sensitivity" in table
+                          "torque_ref", "torque_bias", "paper_ripple_factor", "verdict", "versus_experiment"}
+        assert c["torque_bias"] == pytest.approx(c["torque_mean"] - c["torque_ref"], abs=1e-12)
+        assert c["verdict"]["text"] in (d / "table.md").read_text()
+    assert {r["controller_model"] for r in data["robustness"]} >= {"nominal", "Rs × 1.5"}
     for name in ("fig7.png", "fig8.png"):
         assert (d / name).read_bytes()[:4] == b"\x89PNG"
-    assert summary["assumptions"]["vdc_v"] == 540.0
+    assert data["assumptions"]["vdc_v"] == 540.0
+
+
+#: The published verdict of each of the paper's four simulated δ (these pin what the README states:
+#: a change of physics that moves a number across its tolerance fails here), with δ to 0.1 point.
+PUBLISHED = {
+    ("conventional", 100.0): ("value matched, mean torque off", 0.370,
+                              "δ matches, but the mean torque is 87 % above T*"),
+    ("predictive", 100.0): ("missed", 0.250, "missed (+6.0 points), and the mean torque is 45 % above T*"),
+    ("conventional", 1300.0): ("missed", 0.815, "missed (+45.5 points), and the mean torque is 17 % below T*"),
+    ("predictive", 1300.0): ("missed", 0.305, "missed (+8.5 points)"),
+}
+
+
+def test_each_paper_number_has_its_published_status(reproduced):
+    _, summaries = reproduced
+    s = summaries["kaboli2008"]
+    for c in s["cases"]:
+        outcome, delta, text = PUBLISHED[(c["controller"], c["speed_rpm"])]
+        assert (c["verdict"]["outcome"], c["verdict"]["text"]) == (outcome, text)
+        assert c["ripple_factor"] == pytest.approx(delta, abs=5e-4)
+        assert c["versus_experiment"]["status"] == "missed"  # none of the four experimental δ within 2 points
+    cl = s["claims"]
+    for speed in ("100", "1300"):
+        assert cl["reduction"][speed]["predictive_vs_conventional"] == "lower"
+        assert cl["reduction"][speed]["size"]["status"] == "missed"  # 32 % / 63 % vs the paper's 50 % / 39 %
+        assert cl["like_no_delay"][speed]["predictive_vs_no_delay"] == "equal"
+        assert cl["robustness"][speed]["extrapolation_identical_without_rs"] is True
+        assert cl["robustness"][speed]["rs_vs_nominal"] == "higher"
+    assert cl["reduction"]["100"]["size"]["measured"] == pytest.approx(0.324, abs=5e-4)
+    assert cl["reduction"]["1300"]["size"]["measured"] == pytest.approx(0.626, abs=5e-4)
+    assert cl["pole_pairs"]["1300"]["variant"]["status"] == "missed"  # 44.4 % vs 36 %
+    assert cl["pole_pairs"]["1300"]["closer_than_default"] is True
+    assert cl["grid"]["conventional@1300"]["delta_matched"] == []  # no Vdc or band reaches 36 %
+    reach = cl["grid"]["predictive@100"]["delta_matched"]
+    assert [(p["vdc"], p["torque_band"], p["outcome"]) for p in reach] == [
+        (400.0, 0.5, "value matched, mean torque off"), (400.0, 1.0, "value matched, mean torque off")]
+    assert cl["experiment_matched"] == []

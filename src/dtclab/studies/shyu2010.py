@@ -16,7 +16,8 @@ import numpy as np
 
 from ..control.duty import eq22_mean_square
 from ..engine.result import Result
-from .common import Batch, StudyProgress, markdown_table, run_study
+from .common import Batch, StudyProgress, markdown_table, pct, run_study
+from .verdicts import bias_note, closer, ordering, percent, reproduction, within_points, within_relative
 from .shyu2010_figures import fig5, fig_transient, fig_torque_error
 
 NAME = "shyu2010"
@@ -174,16 +175,81 @@ def _transient(res: Result, tref: float, t_step: float = 0.4) -> dict:
             "rms_error_30_periods": float(np.sqrt(np.mean(err**2)))}
 
 
+#: The rms ripple matches the paper's within this relative difference (the paper leaves Vdc, ψ*,
+#: speed and delay unstated).
+RMS_RTOL = 0.10
+#: "reproduced" also needs |mean T − T*| within this share of T* (the deadbeat design drives the
+#: error to zero at every period's end; a mean further off is not the regime of the paper).
+BIAS_SHARE = 0.05
+#: Shyu is "lower" / "higher" than Kang–Sul beyond this relative difference, else "equal" (the two
+#: halves of the 0.4 s window give rms values that differ by at most 0.13 %).
+ORDER_RTOL = 0.01
+#: The gain 1 − rms_Shyu / rms_Kang–Sul matches the paper's within this many percentage points.
+GAIN_POINTS = 2.0
+#: The measured rms of Shyu's design equals eq. (22) from the slopes within this (measured ≤ 0.15 %).
+EQ22_RTOL = 0.005
+#: The fixed point and the rms of the constant-slope iteration equal the closed forms within this.
+THEORY_RTOL = 1e-9
+VERDICT_RULES = {
+    "rms": f"the rms ripple matches the paper's value when within ±{100 * RMS_RTOL:g} % of it",
+    "reproduced": (f"the rms ripple matches and |mean torque − T*| ≤ {100 * BIAS_SHARE:g} % of T*; on the 4 kW "
+                   "stand-in machine a match is only 'matched, on a stand-in machine'"),
+    "order": f"Shyu's rms is lower / higher than Kang–Sul's beyond {100 * ORDER_RTOL:g} %, else equal",
+    "gain": f"the gain 1 − rms_Shyu/rms_Kang–Sul matches the paper's within {GAIN_POINTS:g} percentage points",
+    "eq22": f"eq. (22) holds where the measured rms equals it within {100 * EQ22_RTOL:g} %",
+}
+
+
+def case_verdict(rms: float, paper_rms: float, torque_mean: float, torque_ref: float, stand_in: bool) -> dict:
+    """The verdict of one case against the paper's rms torque ripple (see :data:`VERDICT_RULES`).
+
+    Parameters
+    ----------
+    rms, paper_rms : float
+        rms torque ripple sqrt(mean((T − T*)²)) measured and published [N·m].
+    torque_mean, torque_ref : float
+        Mean torque over the window and T* [N·m].
+    stand_in : bool
+        The machine is a documented stand-in (the paper gives no parameters): a match is not a
+        reproduction.
+
+    Returns
+    -------
+    dict
+        ``outcome``, ``text`` (e.g. "missed (+90 %), and the mean torque is 15 % below T*"), the
+        comparison, bias and bound.
+    """
+    cmp = within_relative("rms ripple", rms, paper_rms, RMS_RTOL)
+    bound = BIAS_SHARE * abs(torque_ref)
+    outcome, text = reproduction(cmp, bias_note(torque_mean, torque_ref, bound), f"{100 * (rms / paper_rms - 1):+.0f} %")
+    if stand_in and outcome == "reproduced":
+        outcome, text = "matched on a stand-in machine", "matched, on a stand-in machine"
+    return {"outcome": outcome, "text": text, "rms": cmp.as_dict(), "torque_bias_nm": torque_mean - torque_ref,
+            "torque_bias_bound_nm": bound}
+
+
+def gain_verdict(rms_shyu: float, rms_kang_sul: float, paper_shyu: float, paper_kang_sul: float) -> dict:
+    """Shyu against Kang–Sul: the ordering of the rms ripples and the size of the gain vs the paper's."""
+    return {"shyu_vs_kang_sul": ordering(rms_shyu, rms_kang_sul, ORDER_RTOL),
+            "size": within_points("gain", 1 - rms_shyu / rms_kang_sul, 1 - paper_shyu / paper_kang_sul,
+                                  GAIN_POINTS).as_dict()}
+
+
 def _summary(b: Batch) -> dict:
     cases = []
     for (machine, rscale), (paper, source) in PAPER.items():
         for kind in CONTROLLERS:
             res = b[_label(kind, machine, R=rscale)]
+            tref = MACHINES[machine][1]
             row = {"controller": kind, "machine": MACHINES[machine][0], "machine_label": machine, "speed_rpm": SPEED,
-                   "torque_ref": MACHINES[machine][1], "resistance_scale": rscale, **_metrics_row(res),
-                   "paper_value": paper[kind], "paper_source": source}
+                   "torque_ref": tref, "resistance_scale": rscale, **_metrics_row(res),
+                   "torque_mean": res.metrics["torque_mean"], "paper_value": paper[kind], "paper_source": source}
+            row["verdict"] = case_verdict(row["torque_rms_error"], paper[kind], row["torque_mean"], tref,
+                                          stand_in=machine == "4kW")
             if machine == "0.37kW":
                 row["paper_current_ripple"] = PAPER_CURRENT_RIPPLE[kind]
+                row["current_ripple_vs_paper"] = within_relative("current ripple", row["current_ripple_rms"],
+                                                                 PAPER_CURRENT_RIPPLE[kind], RMS_RTOL).as_dict()
             cases.append(row)
     variants = []
     for kind in CONTROLLERS:
@@ -213,117 +279,241 @@ def _summary(b: Batch) -> dict:
     transients = [{"controller": kind, "machine": machine, **_transient(b[_label(kind, machine, step=1)],
                                                                         MACHINES[machine][1])}
                   for machine in MACHINES for kind in CONTROLLERS]
-    return {"cases": cases, "variants": variants, "speeds": speeds, "theory": theory, "transients": transients,
-            "assumptions": ASSUMPTIONS}
+    summary = {"cases": cases, "variants": variants, "speeds": speeds, "theory": theory, "transients": transients,
+               "assumptions": ASSUMPTIONS, "verdict_rules": VERDICT_RULES}
+    summary["claims"] = _claims(summary)
+    return summary
+
+
+def _eq22_rows(s: dict) -> list[tuple[str, dict]]:
+    """Shyu's runs with nominal resistances, for the eq. (22) check: (name, row)."""
+    rows = [(f"{c['machine_label']}, R × {c['resistance_scale']:g}", c) for c in s["cases"]
+            if c["resistance_scale"] == 1.0]
+    rows += [(f"{r['machine']} @ {r['speed_rpm']:g} rpm", r) for r in s["speeds"]]
+    return [(n, c) for n, c in rows if c["controller"] == "shyu" and c["eq22_rms"] is not None]
+
+
+def _claims(s: dict) -> dict:
+    """The paper's comparative claims and the study's own, each with its computed status."""
+    cs = {(c["machine_label"], c["resistance_scale"], c["controller"]): c for c in s["cases"]}
+    var = {(v["variant"], v["machine"], v["controller"]): v for v in s["variants"]}
+    sp = {(r["machine"], r["speed_rpm"], r["controller"]): r for r in s["speeds"]}
+    out: dict = {}
+    out["gains"] = [{"machine": m, "resistance_scale": r,
+                     **gain_verdict(cs[(m, r, "shyu")]["torque_rms_error"], cs[(m, r, "kang_sul")]["torque_rms_error"],
+                                    PAPER[(m, r)][0]["shyu"], PAPER[(m, r)][0]["kang_sul"])}
+                    for (m, r) in PAPER]
+    out["bias_share"] = {f"{m}/{k}": cs[(m, 1.0, k)]["torque_bias"] / cs[(m, 1.0, k)]["torque_ref"]
+                         for m in MACHINES for k in CONTROLLERS}
+    out["estimator"] = {f"{m}/{k}": ordering(cs[(m, 1.0, k)]["torque_rms_error"],
+                                             var[("ideal flux estimator (true flux)", m, k)]["torque_rms_error"],
+                                             ORDER_RTOL)
+                        for m in MACHINES for k in CONTROLLERS}
+    unsat = [(n, c) for n, c in _eq22_rows(s) if c["saturated_share"] == 0.0]
+    dev = max(abs(c["torque_rms_error"] / c["eq22_rms"] - 1) for _, c in unsat)
+    out["eq22"] = {"cases": len(unsat), "max_deviation": dev, "holds": dev <= EQ22_RTOL}
+    out["theory_exact"] = {m: abs(th["e_fixed"] / th["e_fixed_theory"] - 1) <= THEORY_RTOL
+                           and abs(th["rms_fixed"] / th["rms_eq12"] - 1) <= THEORY_RTOL
+                           for m, th in s["theory"].items()}
+    top = max(SPEEDS)
+    out["top_speed"] = {m: {"speed_rpm": top, "saturated_share": sp[(m, top, "shyu")]["saturated_share"],
+                            "rms": ordering(sp[(m, top, "shyu")]["torque_rms_error"],
+                                            sp[(m, top, "kang_sul")]["torque_rms_error"], ORDER_RTOL),
+                            "std": ordering(sp[(m, top, "shyu")]["torque_std"], sp[(m, top, "kang_sul")]["torque_std"],
+                                            ORDER_RTOL)}
+                        for m in MACHINES}
+    tr = {(t["machine"], t["controller"]): t for t in s["transients"]}
+    out["transients"] = {m: {"periods": ordering(tr[(m, "shyu")]["periods_to_5pct"],
+                                                 tr[(m, "kang_sul")]["periods_to_5pct"], ORDER_RTOL),
+                             "rms": ordering(tr[(m, "shyu")]["rms_error_30_periods"],
+                                             tr[(m, "kang_sul")]["rms_error_30_periods"], ORDER_RTOL)}
+                         for m in MACHINES}
+    adc = {k: var[("10-bit ADC, ±5 A range (9.8 mA steps)", "0.37kW", k)]["torque_rms_error"]
+           / cs[("0.37kW", 1.0, k)]["torque_rms_error"] - 1 for k in CONTROLLERS}
+    gap = {k: PAPER[("0.37kW", 1.0)][0][k] / cs[("0.37kW", 1.0, k)]["torque_rms_error"] for k in CONTROLLERS}
+    out["experiment_gap"] = {"paper_over_ours": gap, "adc_increase": adc}
+    res = {}
+    for k in CONTROLLERS:
+        paper = PAPER[("4kW", 2.0)][0][k] / PAPER[("4kW", 1.0)][0][k]
+        ours = cs[("4kW", 2.0, k)]["torque_rms_error"] / cs[("4kW", 1.0, k)]["torque_rms_error"]
+        ideal = (var[("Rs, Rr × 2, ideal flux estimator (true flux)", "4kW", k)]["torque_rms_error"]
+                 / var[("ideal flux estimator (true flux)", "4kW", k)]["torque_rms_error"])
+        res[k] = {"paper": paper, "voltage_model": ours, "true_flux": ideal, "true_flux_closer": closer(ideal, ours, paper)}
+    out["resistance_increase"] = res
+    return out
 
 
 def _fmt(x: "float | None", d: int = 4) -> str:
     return "–" if x is None else f"{x:.{d}f}"
 
 
-def table_markdown(s: dict) -> str:
-    """table.md: ours beside the paper's, eq. (22), theory, speeds, transients, variants."""
-    lines = ["# Shyu et al. 2010 — Kang–Sul vs global-minimum duty-ratio DTC", "",
-             f"rms torque ripple sqrt(mean((T − T*)²)) over 0.2–0.6 s at {SPEED:g} rpm, t_sp = 300 µs, Vdc = 311 V, "
-             "ψ* = 0.5717 Wb, no computation delay (assumptions: see results.json).", ""]
+_NAMES = {"kang_sul": "Kang–Sul", "shyu": "Shyu"}
+_SHYU_WORD = {"lower": "lower", "equal": f"equal (within {100 * ORDER_RTOL:g} %)", "higher": "higher"}
+_RELATIVE = {"lower": "below", "equal": f"equal (within {100 * ORDER_RTOL:g} %) to", "higher": "above"}
+
+
+def main_table(s: dict) -> str:
+    """Ours beside the paper's, with mean torque, bias and the computed verdict."""
     rows = []
     for c in s["cases"]:
-        rows.append([c["machine_label"], f"{c['torque_ref']:g}", f"× {c['resistance_scale']:g}", c["controller"],
-                     _fmt(c["torque_rms_error"]), _fmt(c["paper_value"]), c["paper_source"], _fmt(c["eq22_rms"]),
-                     f"{100 * c['saturated_share']:.1f} %", _fmt(c["torque_bias"]), _fmt(c["current_ripple_rms"], 3),
-                     f"{c['switching_frequency_hz']:.0f}"])
-    lines.append(markdown_table(["machine", "T* [N·m]", "Rs, Rr (plant)", "controller", "rms ripple dtclab",
-                                 "paper", "paper source", "eq. (22) from slopes", "t_s saturated", "bias",
-                                 "current ripple [A]", "f_sw [Hz]"], rows))
+        rows.append([c["machine_label"], f"{c['torque_ref']:g}", f"× {c['resistance_scale']:g}", _NAMES[c["controller"]],
+                     _fmt(c["torque_rms_error"]), f"{_fmt(c['paper_value'])} ({c['paper_source']})", _fmt(c["eq22_rms"]),
+                     f"{c['torque_mean']:.4g}", f"{c['torque_bias']:+.4f}", c["verdict"]["text"]])
+    return markdown_table(["machine", "T* [N·m]", "plant Rs, Rr", "controller", "rms ripple dtclab [N·m]",
+                           "paper [N·m]", "eq. (22) from slopes", "mean torque [N·m]", "bias [N·m]", "verdict"], rows)
+
+
+def rules_line() -> str:
+    r = VERDICT_RULES
+    return (f"Verdicts are computed: {r['rms']}; reproduced = {r['reproduced']}; {r['order']}; {r['gain']}; "
+            f"{r['eq22']}.")
+
+
+def findings(s: dict) -> list[str]:
+    """The study's findings, each sentence built from the numbers and the computed verdicts."""
+    cl = s["claims"]
     cs = {(c["machine_label"], c["resistance_scale"], c["controller"]): c for c in s["cases"]}
-    gains = [(m, r, 1 - cs[(m, r, "shyu")]["torque_rms_error"] / cs[(m, r, "kang_sul")]["torque_rms_error"])
-             for (m, r, k) in cs if k == "shyu"]
-    lines += ["", "Shyu's rms ripple below Kang–Sul's: " + ", ".join(
-        f"{m} (R × {r:g}): {100 * g:.1f} %" for m, r, g in gains) + " (paper: 10 %, 8 %, 10 %).", ""]
+    out = []
+    gains = "; ".join(
+        f"{g['machine']}, R × {g['resistance_scale']:g}: {_RELATIVE[g['shyu_vs_kang_sul']]} Kang–Sul's, gain "
+        f"{pct(g['size']['measured'])} (paper {pct(g['size']['paper'])}: {g['size']['status']})" for g in cl["gains"])
+    out.append(f"**Shyu against Kang–Sul**, rms ripple: {gains}.")
+    bias = "; ".join(f"{m}: Kang–Sul {percent(cl['bias_share'][f'{m}/kang_sul'])}, "
+                     f"Shyu {percent(cl['bias_share'][f'{m}/shyu'])}" for m in MACHINES)
+    est = ", ".join(f"{m} {_NAMES[k]} {_RELATIVE[cl['estimator'][f'{m}/{k}']]} it" for m in MACHINES for k in CONTROLLERS)
+    out.append(
+        f"**Bias** (mean torque − T*, share of T*, nominal resistances): {bias}. The voltage-model flux estimator "
+        "of the duty-ratio controllers corrects its current integral for the plan's switching instants "
+        "(`control.estimators.plan_current_shape`); the rms against the run with the true flux: " + est + ".")
+    e = cl["eq22"]
+    out.append(
+        f"**Closed form:** where no on-time saturates ({e['cases']} runs), Shyu's measured rms error equals eq. (22) "
+        f"evaluated from the controller's per-period slopes within {pct(e['max_deviation'], 2)}: "
+        f"{'holds' if e['holds'] else 'does not hold'} (rule: within {100 * EQ22_RTOL:g} %).")
+    th = s["theory"]
+    exact = all(cl["theory_exact"].values())
+    top = cl["top_speed"]
+    tops = "; ".join(
+        f"{m} ({pct(top[m]['saturated_share'])} of Shyu's on-times saturated): Shyu's rms {_RELATIVE[top[m]['rms']]} "
+        f"Kang–Sul's, its std {_RELATIVE[top[m]['std']]} Kang–Sul's" for m in MACHINES)
+    out.append(
+        "**What the theory implies:** with constant slopes Kang–Sul's eq. (9) is an affine iteration with slope "
+        "S0/(2S1 − S0) (" + ", ".join(f"{th[m]['factor']:.3f} for {m}" for m in MACHINES) + "); it converges to "
+        "e* = S0·S1·t_sp / (2(S1 − S0)), where its sawtooth is a centred triangle whose mean square is "
+        f"{'exactly' if exact else 'not'} eq. (12) (within {THEORY_RTOL:g}). So Kang–Sul's steady state also reaches "
+        "the \"global minimum\". The designs differ where the slopes change: when the active vector switches "
+        f"(U_(k+1)/U_(k+2), in {pct(th['4kW']['vector_switch_share'], 0)} of the 4 kW periods) Kang–Sul must "
+        f"re-converge while the deadbeat restarts from zero error; where t_s saturates — at "
+        f"{top['4kW']['speed_rpm']:g} rpm {tops}; in reference steps (table.md).")
+    gap, adc = cl["experiment_gap"]["paper_over_ours"], cl["experiment_gap"]["adc_increase"]
+    c37 = cs[("0.37kW", 1.0, "shyu")]
+    out.append(
+        "**0.37 kW:** the paper's values are experimental; ours are " + " and ".join(
+            f"{_NAMES[k]} {cs[('0.37kW', 1.0, k)]['verdict']['text']}" for k in CONTROLLERS) +
+        f" — the paper's are {gap['kang_sul']:.1f}× / {gap['shyu']:.1f}× ours. Eq. (22) ({_fmt(c37['eq22_rms'])} N·m) "
+        "is set by the slopes and t_sp alone, so the gap must come from what the simulation leaves out (noise, dead "
+        f"time, the brake, the real machine); a 10-bit current ADC raises the rms by {pct(adc['kang_sul'])} / "
+        f"{pct(adc['shyu'])}.")
+    cr = [cs[("0.37kW", 1.0, k)] for k in CONTROLLERS]
+    out.append(
+        f"**Current ripple:** {_fmt(cr[0]['current_ripple_rms'], 3)} / {_fmt(cr[1]['current_ripple_rms'], 3)} A against "
+        f"the paper's {cr[0]['paper_current_ripple']:.3f} / {cr[1]['paper_current_ripple']:.3f} A: "
+        f"{cr[0]['current_ripple_vs_paper']['status']} / {cr[1]['current_ripple_vs_paper']['status']}. The paper "
+        f"does not define its measure; {cr[0]['paper_current_ripple']:.3f} A would be "
+        f"{percent(cr[0]['paper_current_ripple'] / cr[0]['current_rms'])} of our whole phase current "
+        f"({_fmt(cr[0]['current_rms'], 3)} A rms), so it cannot be the same quantity.")
+    ri = cl["resistance_increase"]
+    out.append(
+        "**4 kW:** the machine is our documented stand-in (no parameters in the paper): " + "; ".join(
+            f"{_NAMES[c['controller']]}, R × {c['resistance_scale']:g}: {c['verdict']['text']}"
+            for c in s["cases"] if c["machine_label"] == "4kW") +
+        ". With the plant's Rs, Rr doubled the rms rises ×" + " / ×".join(f"{ri[k]['voltage_model']:.2f}" for k in CONTROLLERS)
+        + " (Kang–Sul / Shyu), the paper's ×" + " / ×".join(f"{ri[k]['paper']:.2f}" for k in CONTROLLERS)
+        + ": our voltage-model estimator drifts with the wrong Rs and the bias dominates; the labelled variant with "
+        "the true flux rises ×" + " / ×".join(f"{ri[k]['true_flux']:.2f}" for k in CONTROLLERS) + ", "
+        + ("closer to the paper" if all(ri[k]["true_flux_closer"] for k in CONTROLLERS) else "not closer to the paper")
+        + ".")
+    return out
+
+
+def table_markdown(s: dict) -> str:
+    """table.md: ours beside the paper's, verdicts, eq. (22), theory, speeds, transients, variants."""
+    lines = ["# Shyu et al. 2010 — Kang–Sul vs global-minimum duty-ratio DTC", "",
+             f"rms torque ripple sqrt(mean((T − T*)²)) over 0.2–0.6 s at {SPEED:g} rpm, t_sp = 300 µs, Vdc = 311 V, "
+             "ψ* = 0.5717 Wb, no computation delay (assumptions: see results.json).", "", main_table(s), "",
+             rules_line(), "", "Further columns of the same runs:", ""]
+    rows = [[c["machine_label"], f"× {c['resistance_scale']:g}", _NAMES[c["controller"]], _fmt(c["torque_std"]),
+             f"{100 * c['saturated_share']:.1f} %", _fmt(c["current_ripple_rms"], 3), f"{c['switching_frequency_hz']:.0f}"]
+            for c in s["cases"]]
+    lines.append(markdown_table(["machine", "plant Rs, Rr", "controller", "std [N·m]", "t_s saturated",
+                                 "current ripple [A]", "f_sw [Hz]"], rows))
+    lines += ["", "## Findings, measured", ""] + [f"* {f}" for f in findings(s)]
     # eq 22 closed form check
-    lines += ["## Closed form: Shyu's measured rms equals eq. (22) where t_s does not saturate", ""]
-    chk = []
-    rows_in = [(f"{c['machine_label']}, R × {c['resistance_scale']:g}", c) for c in s["cases"]
-               if c["resistance_scale"] == 1.0]
-    rows_in += [(f"{r['machine']} @ {r['speed_rpm']:g} rpm", r) for r in s["speeds"]]
-    for name, c in rows_in:
-        if c["controller"] == "shyu" and c["eq22_rms"] is not None:
-            chk.append([name, _fmt(c["torque_rms_error"]), _fmt(c["torque_std"]), _fmt(c["eq22_rms"]),
-                        f"{100 * (c['torque_rms_error'] / c['eq22_rms'] - 1):+.2f} %",
-                        f"{100 * c['saturated_share']:.1f} %"])
+    lines += ["", "## Closed form: Shyu's measured rms against eq. (22)", ""]
+    chk = [[name, _fmt(c["torque_rms_error"]), _fmt(c["torque_std"]), _fmt(c["eq22_rms"]),
+            f"{100 * (c['torque_rms_error'] / c['eq22_rms'] - 1):+.2f} %", f"{100 * c['saturated_share']:.1f} %"]
+           for name, c in _eq22_rows(s)]
     lines.append(markdown_table(["case", "measured rms error", "measured std", "eq. (22)",
                                  "rms error vs eq. (22)", "t_s saturated"], chk))
-    lines += ["", "Where no on-time saturates the measured rms error equals eq. (22) evaluated from the "
-              "controller's per-period slopes to a fraction of a percent; where t_s saturates the pattern is lost. "
-              "Eq. (22) is the ripple about the mean (the symmetric pattern has no bias of its own): with the "
-              "plant's resistances doubled (not in this table) the rms error also carries the bias of the "
-              "mismatched flux estimator.", ""]
+    lines += ["", "Eq. (22) is the ripple about the mean (the symmetric pattern has no bias of its own); where t_s "
+              "saturates the pattern is lost and eq. (22) does not apply.", ""]
     # theory
-    lines += ["## What the theory implies", ""]
+    lines += ["## The constant-slope iteration of Kang–Sul", ""]
     for machine, th in s["theory"].items():
+        word = "equal to" if s["claims"]["theory_exact"][machine] else "not equal to"
         lines.append(
-            f"* **{machine}**: with the median slopes S1 = {th['median_S1']:.4g}, S0 = {th['median_S0']:.4g} N·m/s "
-            f"held constant, Kang–Sul's eq. (9) iterates e_(n+1) = e_n + (S1 − S0) t_s + S0 t_sp, an affine map "
-            f"with slope S0/(2S1 − S0) = {th['factor']:.3f}: it converges to e* = {th['e_fixed']:.4g} N·m "
-            f"(theory S0 S1 t_sp / (2(S1 − S0)) = {th['e_fixed_theory']:.4g}), where the sawtooth is a centred "
-            f"triangle of rms {th['rms_fixed']:.4g} N·m — exactly eq. (12) = {th['rms_eq12']:.4g} N·m.")
-    lines += [
-        "", "So with constant slopes **Kang–Sul's steady state also reaches the global minimum of eq. (12)**: the "
-        "two designs produce triangles of the same peak-to-peak S1·t_s, one centred by its fixed point, the other "
-        "by symmetric placement. They differ only where the slopes do not stay constant:",
-        "",
-        "* when the active vector changes (flux comparator toggling U_{k+1}/U_{k+2}, sector changes) S1 jumps; "
-        "Kang–Sul's fixed point moves and it needs a few periods to settle, Shyu's deadbeat starts every period "
-        f"from e = 0 (the active vector changed in {100 * s['theory']['4kW']['vector_switch_share']:.0f} % of the "
-        "periods of the 4 kW case);",
-        "* when t_s saturates (high speed, voltage limit): both lose the pattern and eq. (22) no longer "
-        "applies — at 1400 rpm, where most on-times saturate, Kang–Sul is even slightly better on the 0.37 kW "
-        "machine (speed table);",
-        "* in transients: a reference step, below.", ""]
+            f"* **{machine}**: median slopes S1 = {th['median_S1']:.4g}, S0 = {th['median_S0']:.4g} N·m/s held "
+            f"constant; e_(n+1) = e_n + (S1 − S0) t_s + S0 t_sp has slope S0/(2S1 − S0) = {th['factor']:.3f}, fixed "
+            f"point e* = {th['e_fixed']:.4g} N·m (closed form {th['e_fixed_theory']:.4g}), rms {th['rms_fixed']:.4g} N·m, "
+            f"{word} eq. (12) = {th['rms_eq12']:.4g} N·m (within {THEORY_RTOL:g}).")
     # speeds
-    lines += ["## Speed: where the two designs differ", ""]
+    lines += ["", "## Speed: where the two designs differ", ""]
     sp_rows = []
     for machine in MACHINES:
         for speed in SPEEDS:
             r = {x["controller"]: x for x in s["speeds"] if x["machine"] == machine and x["speed_rpm"] == speed}
             sp_rows.append([machine, f"{speed:g}", _fmt(r["kang_sul"]["torque_rms_error"]),
-                            _fmt(r["shyu"]["torque_rms_error"]), _fmt(r["shyu"]["eq22_rms"]),
+                            _fmt(r["shyu"]["torque_rms_error"]),
+                            _SHYU_WORD[ordering(r["shyu"]["torque_rms_error"], r["kang_sul"]["torque_rms_error"],
+                                                ORDER_RTOL)],
+                            _fmt(r["kang_sul"]["torque_std"]), _fmt(r["shyu"]["torque_std"]), _fmt(r["shyu"]["eq22_rms"]),
                             f"{100 * r['shyu']['saturated_share']:.1f} %", _fmt(r["kang_sul"]["torque_bias"]),
                             _fmt(r["shyu"]["torque_bias"])])
-    lines.append(markdown_table(["machine", "speed [rpm]", "rms Kang–Sul", "rms Shyu", "eq. (22)",
-                                 "t_s saturated (Shyu)", "bias Kang–Sul", "bias Shyu"], sp_rows))
+    lines.append(markdown_table(["machine", "speed [rpm]", "rms Kang–Sul", "rms Shyu", "Shyu's rms is", "std Kang–Sul",
+                                 "std Shyu", "eq. (22)", "t_s saturated (Shyu)", "bias Kang–Sul", "bias Shyu"], sp_rows))
     # transients
     lines += ["", "## Transients: a step of the torque reference (half to full T* at 0.4 s)", ""]
-    tr_rows = [[t["machine"], t["controller"], f"{t['periods_to_5pct']:.2f}", _fmt(t["rms_error_30_periods"])]
+    tr_rows = [[t["machine"], _NAMES[t["controller"]], f"{t['periods_to_5pct']:.2f}", _fmt(t["rms_error_30_periods"])]
                for t in s["transients"]]
     lines.append(markdown_table(["machine", "controller", "periods to reach ±5 % of T*",
                                  "rms error over the next 30 periods [N·m]"], tr_rows))
+    lines += ["", "Shyu against Kang–Sul after the step: " + "; ".join(
+        f"{m}: periods to ±5 % {_SHYU_WORD[t['periods']]}, rms error {_SHYU_WORD[t['rms']]}"
+        for m, t in s["claims"]["transients"].items()) + "."]
     # variants
     lines += ["", "## Labelled variants (not defaults)", ""]
-    v_rows = [[v["variant"], v["machine"], v["controller"], _fmt(v["torque_rms_error"]), _fmt(v["torque_bias"]),
+    v_rows = [[v["variant"], v["machine"], _NAMES[v["controller"]], _fmt(v["torque_rms_error"]), _fmt(v["torque_bias"]),
                _fmt(v["eq22_rms"])] for v in s["variants"]]
     lines.append(markdown_table(["variant", "machine", "controller", "rms ripple", "bias", "eq. (22)"], v_rows))
-    c37 = cs[("0.37kW", 1.0, "shyu")]
-    lines += ["", "## Where we differ from the paper, and why (measured)", "",
-              f"* **0.37 kW**: the paper's values are *experimental* (0.0342 / 0.0308 N·m); the ideal simulation gives "
-              f"{_fmt(cs[('0.37kW', 1.0, 'kang_sul')]['torque_rms_error'])} / {_fmt(c37['torque_rms_error'])} N·m, equal to "
-              f"eq. (22) ({_fmt(c37['eq22_rms'])}): about half. The bound eq. (22) is set by the slopes and t_sp, "
-              "so the gap must come from what this simulation leaves out of the experiment (measurement noise, dead "
-              "time, the brake's load, the real machine's parameters); of those we tested only a 10-bit current ADC, "
-              "which adds a few per cent (variants), not a factor two.",
-              f"* **current ripple**: {_fmt(cs[('0.37kW', 1.0, 'kang_sul')]['current_ripple_rms'], 3)} / "
-              f"{_fmt(c37['current_ripple_rms'], 3)} A against the paper's 0.346 / 0.332 A. The paper does not define "
-              f"its measure: 0.346 A would be {100 * 0.346 / c37['current_rms']:.0f} % of the whole phase current "
-              f"({_fmt(c37['current_rms'], 3)} A rms in our run). Ours is the rms of the current minus its fundamental; "
-              "we report it and claim no match.",
-              "* **4 kW**: the machine is our documented stand-in (the paper gives no parameters), so only the "
-              "ordering and the rough size can be compared: same order of magnitude, Shyu below Kang–Sul.",
-              "* **Rs, Rr × 2**: with the controller's nominal Rs the voltage-model flux estimate drifts, and the "
-              "torque bias dominates the rms error; the paper's modest increase (1.676 → 1.875) is closer to the "
-              "variant with the true flux, where only the slopes' parameters are wrong.", ""]
-    lines += ["Figures: `fig5.png` (0.37 kW torque responses), `fig9.png` (4 kW torque and torque error), "
+    lines += ["", "Figures: `fig5.png` (0.37 kW torque responses), `fig9.png` (4 kW torque and torque error), "
               "`fig10.png` (the same with the plant's Rs, Rr × 2), `fig_transient.png` (reference steps).", ""]
     return "\n".join(lines)
+
+
+def readme_section(s: dict) -> str:
+    """The README's section of this study (under its heading), generated from ``results.json``."""
+    lines = ["```bash", "dtclab reproduce shyu2010 --out out       # ~5 s; writes out/shyu2010/", "```", "",
+             "Kang & Sul's minimum-ripple on-time (eq. 9, sign corrected; active vector first, then zero)",
+             "against Shyu's two-step design (deadbeat on-time from eq. 17 = 0 — the printed eq. 19 has the",
+             "opposite sign — placed symmetrically zero–active–zero, eq. 20). Eqs. (5)–(6) (the sign of the Rs",
+             "term), (9), (12), (19) and (22) are each derived with sympy in `tests/test_shyu_equations.py`.",
+             "Assumptions the paper omits: t_sp = 300 µs for both machines, Vdc = 311 V, ψ* = 0.5717 Wb,",
+             "500 rpm, no computation delay; the 4 kW machine is the Simscape 4 kW preset rescaled to 220 V.", "",
+             main_table(s), "", rules_line(), "",
+             "![Shyu Fig. 9 reproduced](docs/img/shyu2010-fig9.png)", "",
+             "What the study finds (speed, transient and variant tables in `out/shyu2010/table.md`):", ""]
+    lines += [f"* {f}" for f in findings(s)]
+    return "\n".join(lines) + "\n"
 
 
 def _figures(b: Batch, stage: Path) -> None:

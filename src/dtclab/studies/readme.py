@@ -1,0 +1,84 @@
+"""The README's study sections, generated from the studies' ``results.json``.
+
+Each study module has ``readme_section(summary)``; the README holds its output between two marker
+lines. Regenerate after a change of physics (this runs both studies, a few seconds each)::
+
+    python -m dtclab.studies.readme README.md
+
+``tests/test_readme_studies.py`` fails when the README differs from what a fresh run renders.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import sys
+import tempfile
+from pathlib import Path
+
+from ..common.outdir import atomic_file
+from . import STUDIES
+
+#: The figure of each study shown in the README, copied to ``docs/img/<study>-<figure>``.
+README_FIGURES = {"kaboli2008": "fig8.png", "shyu2010": "fig9.png"}
+COMMAND = "python -m dtclab.studies.readme README.md"
+
+
+def begin_marker(name: str) -> str:
+    return f"<!-- {name}: generated from results.json by `{COMMAND}`; edit the study, not this text -->"
+
+
+def end_marker(name: str) -> str:
+    return f"<!-- end of the generated {name} section -->"
+
+
+def extract(text: str, name: str) -> str:
+    """The generated section of study ``name`` in a README's text (between its markers)."""
+    begin, end = begin_marker(name) + "\n", end_marker(name)
+    if text.count(begin) != 1 or text.count(end) != 1:
+        raise ValueError(f"the README must hold the markers of the {name} section once each")
+    return text[text.index(begin) + len(begin): text.index(end)]
+
+
+def splice(text: str, name: str, section: str) -> str:
+    """``text`` with the generated section of study ``name`` replaced by ``section``."""
+    old = extract(text, name)
+    begin = begin_marker(name) + "\n"
+    i = text.index(begin) + len(begin)
+    return text[:i] + section + text[i + len(old):]
+
+
+def render(out: Path) -> dict[str, str]:
+    """Each study's README section from ``out/<study>/results.json``."""
+    return {name: mod.readme_section(json.loads((out / name / "results.json").read_text(encoding="utf-8")))
+            for name, mod in STUDIES.items()}
+
+
+def update(readme: Path) -> None:
+    """Run every study, then rewrite its README section and copy its README figure."""
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp)
+        for mod in STUDIES.values():
+            mod.run(out)
+        text = readme.read_text(encoding="utf-8")
+        for name, section in render(out).items():
+            text = splice(text, name, section)
+        img = readme.parent / "docs" / "img"
+        for name, fig in README_FIGURES.items():
+            if img.is_dir():
+                shutil.copyfile(out / name / fig, img / f"{name}-{fig}")
+    with atomic_file(readme) as tmp_file:
+        tmp_file.write_text(text, encoding="utf-8")
+
+
+def main(argv: "list[str] | None" = None) -> int:
+    args = sys.argv[1:] if argv is None else argv
+    if len(args) != 1:
+        print(f"usage: {COMMAND}", file=sys.stderr)
+        return 2
+    update(Path(args[0]))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

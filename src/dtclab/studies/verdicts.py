@@ -1,0 +1,101 @@
+"""Verdicts of the reproduced studies, computed from the numbers with stated tolerances.
+
+Every word a study writes about a paper's number ("reproduced", "matches", "missed", "lower",
+"equal") comes from these functions, so a change of the physics that moves a number across its
+tolerance changes the word (and fails the tests that pin the published verdicts).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from typing import Optional
+
+MATCHED = "matched"
+MISSED = "missed"
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """A measured value against a paper's value.
+
+    Attributes
+    ----------
+    quantity : str
+        What is compared (e.g. ``"δ"``, ``"rms ripple"``).
+    measured, paper : float
+        The values, in the same unit.
+    status : str
+        :data:`MATCHED` when within the tolerance, else :data:`MISSED`.
+    rule : str
+        The tolerance in words (e.g. ``"|δ − δ_paper| ≤ 2 percentage points"``).
+    """
+
+    quantity: str
+    measured: float
+    paper: float
+    status: str
+    rule: str
+
+    @property
+    def matched(self) -> bool:
+        return self.status == MATCHED
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+def within_points(quantity: str, measured: float, paper: float, points: float) -> Comparison:
+    """Ratios compared in percentage points: matched when ``|measured − paper| ≤ points / 100``."""
+    ok = abs(measured - paper) <= points / 100.0
+    return Comparison(quantity, measured, paper, MATCHED if ok else MISSED,
+                      f"|{quantity} − paper| ≤ {points:g} percentage points")
+
+
+def within_relative(quantity: str, measured: float, paper: float, rtol: float) -> Comparison:
+    """Values compared relatively: matched when ``|measured / paper − 1| ≤ rtol``."""
+    ok = abs(measured / paper - 1.0) <= rtol
+    return Comparison(quantity, measured, paper, MATCHED if ok else MISSED,
+                      f"|{quantity} / paper − 1| ≤ {100 * rtol:g} %")
+
+
+def percent(x: float) -> str:
+    """A ratio as a percentage for prose: whole percent from 9.5 % up, one decimal below."""
+    return f"{100 * x:.0f} %" if abs(x) >= 0.095 else f"{100 * x:.1f} %"
+
+
+def bias_note(torque_mean: float, torque_ref: float, bound: float) -> Optional[str]:
+    """None when ``|mean T − T*| ≤ bound`` [N·m], else e.g. ``"the mean torque is 87 % above T*"``."""
+    bias = torque_mean - torque_ref
+    if abs(bias) <= bound:
+        return None
+    return f"the mean torque is {percent(abs(bias / torque_ref))} {'above' if bias > 0 else 'below'} T*"
+
+
+def reproduction(comparison: Comparison, note: Optional[str], detail: str = "") -> tuple[str, str]:
+    """The verdict of a case: ``(outcome, text)``.
+
+    ``outcome`` is ``"reproduced"`` (value matched, mean torque within its bound),
+    ``"value matched, mean torque off"`` or ``"missed"``; ``text`` says it in words, e.g.
+    ``"δ matches, but the mean torque is 87 % above T*"`` or ``"missed (+45.5 points), and the mean
+    torque is 17 % below T*"`` (``detail``, how far off, goes in the brackets).
+    """
+    if comparison.matched:
+        if note is None:
+            return "reproduced", "reproduced"
+        return "value matched, mean torque off", f"{comparison.quantity} matches, but {note}"
+    text = f"missed ({detail})" if detail else "missed"
+    return "missed", text if note is None else f"{text}, and {note}"
+
+
+def ordering(a: float, b: float, rtol: float) -> str:
+    """``"lower"``, ``"equal"`` or ``"higher"``: ``a`` against ``b``, equal within ``rtol`` of ``b``."""
+    if a < b * (1.0 - rtol):
+        return "lower"
+    if a > b * (1.0 + rtol):
+        return "higher"
+    return "equal"
+
+
+def closer(a: float, b: float, target: float) -> bool:
+    """Whether ``a`` is nearer to ``target`` than ``b`` is."""
+    return abs(a - target) < abs(b - target)

@@ -1,0 +1,30 @@
+"""The README's study sections are exactly what a fresh run of the studies renders from its
+``results.json`` (regenerate with ``python -m dtclab.studies.readme README.md``)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from dtclab.studies import STUDIES
+from dtclab.studies.readme import begin_marker, end_marker, extract, render, splice
+
+README = Path(__file__).resolve().parent.parent / "README.md"
+
+
+@pytest.mark.parametrize("name", list(STUDIES))
+def test_the_readme_section_is_what_a_fresh_run_renders(reproduced, name):
+    out, _ = reproduced
+    fresh = render(out)[name]
+    assert extract(README.read_text(encoding="utf-8"), name) == fresh, (
+        f"README.md's {name} section is stale: run `python -m dtclab.studies.readme README.md`")
+
+
+def test_splice_replaces_only_the_generated_section():
+    text = f"# t\n\nkept\n{begin_marker('a')}\nold\nlines\n{end_marker('a')}\nalso kept\n"
+    new = splice(text, "a", "new\n")
+    assert new == f"# t\n\nkept\n{begin_marker('a')}\nnew\n{end_marker('a')}\nalso kept\n"
+    assert extract(new, "a") == "new\n"
+    with pytest.raises(ValueError, match="markers of the b section"):
+        extract(text, "b")
