@@ -15,7 +15,7 @@ from typing import Optional
 import numpy as np
 
 from .common import Batch, StudyProgress, markdown_table, pct, run_study
-from .verdicts import MATCHED, closer, ordering, percent, reproduction, within_points, bias_note
+from .verdicts import MATCHED, bias_note, closer, ordering, percent, reproduction, rules_sentence, within_points
 from .kaboli2008_figures import fig7, fig8
 
 NAME = "kaboli2008"
@@ -132,7 +132,7 @@ EQUAL_RTOL = 0.05
 #: controller promises (scenario value, 1 N·m = 10 % of T* by default).
 VERDICT_RULES = {
     "delta": f"δ matches the paper's value when |δ − δ_paper| ≤ {DELTA_POINTS:g} percentage points",
-    "reproduced": "δ matches the paper's simulated value and |mean torque − T*| ≤ the torque band (±1 N·m)",
+    "reproduced": "reproduced = δ matches the paper's simulated value and |mean torque − T*| ≤ the torque band (±1 N·m)",
     "reduction": f"the reduction 1 − δ_pred/δ_conv matches the paper's within {REDUCTION_POINTS:g} percentage points",
     "equal": f"two δ are equal within {100 * EQUAL_RTOL:g} % of each other; otherwise lower / higher",
 }
@@ -282,9 +282,7 @@ def main_table(summary: dict) -> str:
 
 
 def rules_line() -> str:
-    r = VERDICT_RULES
-    return (f"Verdicts are computed: {r['delta']}; reproduced = {r['reproduced']}; "
-            f"{r['reduction']}; {r['equal']}.")
+    return rules_sentence(VERDICT_RULES)
 
 
 def findings(summary: dict) -> list[str]:
@@ -323,7 +321,8 @@ def findings(summary: dict) -> list[str]:
         f"{s_c13['active_vector_step_nm']:.1f} N·m. The zero-vector drop is the rotor-EMF term "
         "ω_e·k_T·Re(ψ_s ψ_r*)·Ts of eq. (6): speed, flux and Ts set it, not Vdc or the band. With the delay every "
         f"band crossing is acted on a period late in both directions (measured peak-to-peak "
-        f"{s_c13['torque_p2p_nm']:.1f} N·m; without the delay δ is {pct(nd['1300']['no_delay'])}). Over the sensitivity grid (Vdc 400–650 V, band ±0.5–2 N·m) the "
+        f"{s_c13['torque_p2p_nm']:.1f} N·m; without the delay δ is {pct(nd['1300']['no_delay'])}). "
+        "Over the sensitivity grid (Vdc 400–650 V, band ±0.5–2 N·m) the "
         f"conventional δ at 1300 rpm is {pct(lo13)}–{pct(hi13)}: {_grid_reach(summary, 'conventional', 1300.0)}.")
     h = pp["1300"]
     out.append(

@@ -17,7 +17,8 @@ import numpy as np
 from ..control.duty import eq22_mean_square
 from ..engine.result import Result
 from .common import Batch, StudyProgress, markdown_table, pct, run_study
-from .verdicts import bias_note, closer, ordering, percent, reproduction, within_points, within_relative
+from .verdicts import (bias_note, closer, ordering, percent, reproduction, rules_sentence, within_points,
+                       within_relative)
 from .shyu2010_figures import fig5, fig_transient, fig_torque_error
 
 NAME = "shyu2010"
@@ -192,7 +193,7 @@ EQ22_RTOL = 0.005
 THEORY_RTOL = 1e-9
 VERDICT_RULES = {
     "rms": f"the rms ripple matches the paper's value when within ±{100 * RMS_RTOL:g} % of it",
-    "reproduced": (f"the rms ripple matches and |mean torque − T*| ≤ {100 * BIAS_SHARE:g} % of T*; on the 4 kW "
+    "reproduced": (f"reproduced = the rms ripple matches and |mean torque − T*| ≤ {100 * BIAS_SHARE:g} % of T*; on the 4 kW "
                    "stand-in machine a match is only 'matched, on a stand-in machine'"),
     "order": f"Shyu's rms is lower / higher than Kang–Sul's beyond {100 * ORDER_RTOL:g} %, else equal",
     "gain": f"the gain 1 − rms_Shyu/rms_Kang–Sul matches the paper's within {GAIN_POINTS:g} percentage points",
@@ -364,9 +365,7 @@ def main_table(s: dict) -> str:
 
 
 def rules_line() -> str:
-    r = VERDICT_RULES
-    return (f"Verdicts are computed: {r['rms']}; reproduced = {r['reproduced']}; {r['order']}; {r['gain']}; "
-            f"{r['eq22']}.")
+    return rules_sentence(VERDICT_RULES)
 
 
 def findings(s: dict) -> list[str]:

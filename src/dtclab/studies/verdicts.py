@@ -58,6 +58,11 @@ def within_relative(quantity: str, measured: float, paper: float, rtol: float) -
                       f"|{quantity} / paper − 1| ≤ {100 * rtol:g} %")
 
 
+def rules_sentence(rules: dict) -> str:
+    """The verdict rules of a study (``VERDICT_RULES``) as one sentence for its tables."""
+    return "Verdicts are computed: " + "; ".join(rules.values()) + "."
+
+
 def percent(x: float) -> str:
     """A ratio as a percentage for prose: whole percent from 9.5 % up, one decimal below."""
     return f"{100 * x:.0f} %" if abs(x) >= 0.095 else f"{100 * x:.1f} %"
