@@ -48,3 +48,35 @@ def write_single(plan, ts: float, v: int) -> None:
     plan.vec[0] = v
     plan.dur[0] = ts
     plan.n = 1
+
+
+@numba.njit(cache=True, inline="always")
+def write_symmetric(plan, ts: float, v1: int, t1: float, v2: int, t2: float) -> None:
+    """Store the centred seven-segment sequence ``0 – v1 – v2 – 0 – v2 – v1 – 0`` with on-times
+    ``t1``, ``t2`` [s] (halved on each side) and the zero time ``t0 = ts − t1 − t2`` split
+    ``t0/4, t0/2, t0/4``; empty pieces are dropped, equal neighbours merged, and the last piece
+    takes what is left of ``ts``, so the plan fills the period exactly.
+
+    With ``v1`` the vector of one closed upper switch and ``v2`` of two, the inverter's
+    fewest-commutation zero resolves the outer zeros to 000 and the middle one to 111: one leg
+    changes at each of the six instants (:mod:`dtclab.control.modulation`).
+    """
+    t0 = ts - t1 - t2
+    if t0 < 0.0:
+        t0 = 0.0
+    vs = (0, v1, v2, 0, v2, v1, 0)
+    ds = (0.25 * t0, 0.5 * t1, 0.5 * t2, 0.5 * t0, 0.5 * t2, 0.5 * t1, 0.25 * t0)
+    last = -1
+    for j in range(7):
+        if ds[j] > 0.0:
+            last = j
+    if last < 0:
+        write_single(plan, ts, 0)
+        return
+    n = 0
+    used = 0.0
+    for j in range(last):
+        if ds[j] > 0.0:
+            n = _append(plan, n, vs[j], ds[j])
+            used += ds[j]
+    plan.n = _append(plan, n, vs[last], ts - used)
