@@ -1,11 +1,12 @@
 """A controller written in plain Python: finite-set model-predictive torque control (FS-MPTC).
 
-Not from the two papers — an example of the `dtclab.Controller` protocol. Each period the
+An example of the plain-Python `dtclab.Controller` protocol (the same controller compiled with
+numba is `examples/mpc_controller.py`; dtclab's own is `control.kind = "mptc"`). Each period the
 controller estimates the stator flux (voltage model), predicts torque and flux at the end of the
 *next* period for each of the seven voltage vectors with its own machine model, and picks the
 vector with the lowest cost ``(ΔT/T_nom)² + λ (Δψ/ψ_nom)²``. It sees only what a DSP sees.
 
-    python examples/mpc_controller.py          # compares it with conventional DTC at 1300 rpm
+    python examples/mpc_python.py          # compares it with conventional DTC at 1300 rpm
 """
 
 from __future__ import annotations

@@ -1,28 +1,105 @@
-"""A controller written in plain Python (examples/mpc_controller.py) runs through the protocol."""
+"""User controllers: plain Python through the protocol, and compiled ones inside the compiled loop."""
 
 from __future__ import annotations
 
 import importlib.util
+import subprocess
+import sys
 from pathlib import Path
 
+import numba
+import numpy as np
+import pytest
+
 import dtclab
+from dtclab.common.records import CONTROLLER_STATE_DTYPE
+from dtclab.control.mptc import mptc_step
 
-EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "mpc_controller.py"
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+SHORT = {"operation.duration": 0.06, "operation.settle": 0.03, "output.dt": 0.0}
 
 
-def _load():
-    spec = importlib.util.spec_from_file_location("mpc_controller", EXAMPLE)
+def _load(name):
+    """Import an example by path, registered in ``sys.modules`` (numba's cache re-imports the
+    module of a cached function by name)."""
+    if name in sys.modules:
+        return sys.modules[name]
+    spec = importlib.util.spec_from_file_location(name, EXAMPLES / f"{name}.py")
     mod = importlib.util.module_from_spec(spec)
+    sys.modules[name] = mod
     spec.loader.exec_module(mod)
     return mod
 
 
-def test_finite_set_mpc_tracks_torque_and_flux():
-    mod = _load()
-    sc = dtclab.load_scenario(None, {"operation.duration": 0.06, "operation.settle": 0.03, "output.dt": 0.0})
+def test_finite_set_mpc_in_plain_python_tracks_torque_and_flux():
+    mod = _load("mpc_python")
+    sc = dtclab.load_scenario(None, SHORT)
     res = dtclab.simulate(sc, controller=mod.FiniteSetMPC(sc.controller_machine(), sc.flux_ref))
     m = res.metrics
     assert abs(m["torque_mean"] - 10.0) < 1.0
     assert abs(m["flux_mean"] - 0.65) < 0.03
     # with its delay compensation it beats conventional DTC (which pays the delay) at 1300 rpm
     assert m["ripple_factor"] < 0.5 * dtclab.simulate(sc).metrics["ripple_factor"]
+
+
+@pytest.mark.parametrize("delay", [0, 1])
+def test_compiled_user_mpc_decides_as_the_builtin_mptc(delay):
+    """The example, written against the public interface with its own prediction code, and
+    dtclab's MPTC (N = 1, no switching penalty) are the same algorithm: the same vectors."""
+    mod = _load("mpc_controller")
+    sc = dtclab.load_scenario(None, dict(SHORT, **{"control.delay": delay}))
+    user = dtclab.simulate(sc, controller=mod.COMPILED_MPC)
+    builtin = dtclab.simulate(sc.model_copy(update={"control": sc.control.model_copy(update={"kind": "mptc"})}))
+    assert np.mean(user.log["vector"] == builtin.log["vector"]) > 0.999
+    assert user.metrics["ripple_factor"] == pytest.approx(builtin.metrics["ripple_factor"], rel=1e-3)
+    assert np.allclose(user.log["t_apply"], builtin.log["t_apply"])  # filled in by the engine
+    assert np.array_equal(user.log["torque_ref"], builtin.log["torque_ref"])
+
+
+@pytest.mark.parametrize("delay", [0, 1])
+def test_a_builtin_step_run_as_a_compiled_user_controller_is_identical(delay):
+    """The built-in controllers implement the same interface (here MPTC with N = 2)."""
+    sc = dtclab.load_scenario(None, dict(SHORT, **{"control.kind": "mptc", "control.horizon": 2,
+                                                   "control.switching_weight": 1e-3, "control.delay": delay}))
+    ctrl = dtclab.CompiledController(step=mptc_step, state_dtype=CONTROLLER_STATE_DTYPE, plan_segments=1)
+    a = dtclab.simulate(sc)
+    b = dtclab.simulate(sc, controller=ctrl)
+    assert np.array_equal(a.segments["state"], b.segments["state"])
+    assert np.allclose(a.segments["psi_s"], b.segments["psi_s"], rtol=0, atol=1e-12)
+
+
+@numba.njit(cache=True)
+def _bad_step(cp, cs, k, torque_ref, smp, vdc, omega_m, plan_prev, plan_cur, plan_out, log_row):
+    plan_out.vec[0] = 1
+    plan_out.dur[0] = cp.ts if k < 10 else 0.5 * cp.ts  # from period 10 on the plan leaves half the period empty
+    plan_out.n = 1
+
+
+def test_invalid_compiled_plans_stop_the_run_with_one_line():
+    sc = dtclab.load_scenario(None, SHORT)
+    with pytest.raises(dtclab.DtclabInputError) as err:
+        dtclab.simulate(sc, controller=dtclab.CompiledController(step=_bad_step, plan_segments=1))
+    assert str(err.value).startswith("controller.plan") and "period 11" in str(err.value)
+    assert "\n" not in str(err.value)
+
+
+def test_compiled_controller_arguments_are_checked():
+    with pytest.raises(dtclab.DtclabInputError, match="controller.step"):
+        dtclab.CompiledController(step=lambda *a: None)
+    with pytest.raises(dtclab.DtclabInputError, match="controller.plan_segments"):
+        dtclab.CompiledController(step=_bad_step, plan_segments=9)
+    with pytest.raises(dtclab.DtclabInputError, match="controller.state_dtype"):
+        dtclab.CompiledController(step=_bad_step, state_dtype=np.float64)
+
+
+def test_compiled_loop_is_loaded_from_the_cache_in_a_new_process():
+    """numba caches the loop per signature, not per function object: a second process loads it."""
+    code = ("import importlib.util, sys, dtclab; from dtclab.engine.loop import run_user\n"
+            f"spec = importlib.util.spec_from_file_location('mpc_controller', {str(EXAMPLES / 'mpc_controller.py')!r})\n"
+            "mod = importlib.util.module_from_spec(spec); sys.modules['mpc_controller'] = mod; spec.loader.exec_module(mod)\n"
+            "sc = dtclab.load_scenario(None, {'operation.duration': 0.002, 'operation.settle': 0.001})\n"
+            "dtclab.simulate(sc, controller=mod.COMPILED_MPC)\n"
+            "print(sum(run_user.stats.cache_hits.values()), sum(run_user.stats.cache_misses.values()))\n")
+    runs = [subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
+            for _ in range(2)]
+    assert runs[1] == ["1", "0"], runs

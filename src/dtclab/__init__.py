@@ -1,6 +1,6 @@
 """dtclab: simulate, compare and tune direct torque control of induction-motor drives."""
 
-from .control import BuiltinController, Controller, Measurement
+from .control import BuiltinController, CompiledController, Controller, Measurement
 from .common.errors import DtclabInputError, DtclabRunError
 from .model.machine import MachineParams, machine_preset, preset_names
 from .engine.openloop import OpenLoopResult, simulate_voltage
@@ -13,6 +13,7 @@ __version__ = "0.1.0"
 
 __all__ = [
     "BuiltinController",
+    "CompiledController",
     "Controller",
     "DtclabInputError",
     "DtclabRunError",

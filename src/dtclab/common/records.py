@@ -8,8 +8,12 @@ from __future__ import annotations
 
 import numpy as np
 
-#: Most segments a plan may have in one period (built-in controllers use at most 3: zero–active–zero).
+#: Most segments a plan may have in one period. Each controller kind declares how many it writes
+#: (``control.params.PLAN_SEGMENTS``: 1 hysteresis and MPTC, 3 duty-ratio, 7 space-vector modulation),
+#: and the engine sizes its segment buffer by that width.
 MAX_PLAN_SEGMENTS = 8
+#: Longest prediction horizon of finite-set MPTC (``control.horizon``); 7^5 = 16807 sequences.
+MAX_HORIZON = 5
 #: Most sample instants per period.
 MAX_SAMPLES = 4
 
@@ -69,19 +73,40 @@ LOG_DTYPE = np.dtype(
         ("saturated", np.int64),  # duty-ratio DTC: 1 when the on-time was clipped to [0, Ts]
         ("i_meas", np.complex128),  # stator current at the first sample [A]
         ("i_pred", np.complex128),  # current the decision used (predicted for t_apply) [A]
+        ("vs_ref", np.complex128),  # DTC-SVM, deadbeat: volt-seconds asked of the modulator [V·s]
+        ("cost", np.float64),  # MPTC: horizon cost of the sequence chosen [-]
     ]
 )
 
 #: Internal state of the built-in controllers (one record; fields unused by a kind stay zero).
-CONTROLLER_STATE_DTYPE = np.dtype(
-    [
-        ("started", np.int64),  # 0 until the first sample
-        ("psi_hat", np.complex128),  # estimated stator flux at the last first-sample instant [Wb]
-        ("i_prev", np.complex128),  # current at the previous first-sample instant [A]
-        ("torque_cmp", np.int64),
-        ("flux_cmp", np.int64),
-    ]
-)
+#: A compiled user controller declares its own record (it may extend this list of fields).
+CONTROLLER_STATE_FIELDS = [
+    ("started", np.int64),  # 0 until the first sample
+    ("psi_hat", np.complex128),  # estimated stator flux at the last first-sample instant [Wb]
+    ("i_prev", np.complex128),  # current at the previous first-sample instant [A]
+    ("torque_cmp", np.int64),
+    ("flux_cmp", np.int64),
+    ("sw_state", np.int64),  # switching state at the end of the last plan issued (zeros resolved as the inverter does)
+    ("pi_ready", np.int64),  # DTC-SVM: 1 once the torque PI is initialised
+    ("pi_int", np.float64),  # DTC-SVM: integral part of the flux-angle increment [rad]
+    ("saturated", np.int64),  # DTC-SVM: the last plan was limited by the voltage hexagon
+    # the controller model's constants at one electrical speed (control/prediction.py)
+    ("pc_ready", np.int64),
+    ("pc_omega", np.float64),  # electrical speed they belong to [rad/s]
+    ("pc_modes", np.complex128, (3,)),  # (μ, δ, d) of e^{At}
+    ("pc_gain", np.complex128, (2,)),  # equilibrium gains (g_s, g_r)
+    ("pc_phi", np.complex128, (4,)),  # Φ(Ts) = e^{A Ts}
+    ("pc_force", np.complex128, (2,)),  # end state per volt of a voltage held for Ts (f_s, f_r) [Wb/V]
+    ("pc_plan", np.complex128, (2,)),  # forced response of the last plan issued: its end state from zero [Wb]
+    # MPTC search, one entry per depth
+    ("mp_s", np.complex128, (MAX_HORIZON + 1,)),  # free response of the node's state [Wb]
+    ("mp_r", np.complex128, (MAX_HORIZON + 1,)),
+    ("mp_sw", np.int64, (MAX_HORIZON + 1,)),  # switching state at the node
+    ("mp_cost", np.float64, (MAX_HORIZON + 1,)),  # cost so far
+    ("mp_v", np.int64, (MAX_HORIZON + 1,)),  # candidate being tried
+    ("mp_seq", np.int64, (MAX_HORIZON,)),  # best sequence found
+]
+CONTROLLER_STATE_DTYPE = np.dtype(CONTROLLER_STATE_FIELDS)
 
 #: Plant state carried between periods by the engine.
 PLANT_STATE_DTYPE = np.dtype(

@@ -20,12 +20,19 @@ from .params import (
     ControlParams,
 )
 from .protocol import Measurement
+from .svm import default_torque_pi
 from .tables import STRATEGIES
 
 
 def control_params(scenario, psi_hat0: complex = 0j) -> ControlParams:
-    """Compile a scenario's ``[control]`` section (and the controller's machine model)."""
+    """Compile a scenario's ``[control]`` section (and the controller's machine model).
+
+    The DTC-SVM torque-PI gains not given (``control.torque_kp``, ``control.torque_ti``) come from
+    the controller's machine model (:func:`~dtclab.control.svm.default_torque_pi`).
+    """
     c = scenario.control
+    machine = scenario.controller_machine()
+    kp, ti = default_torque_pi(machine, float(scenario.flux_ref))
     return ControlParams(
         kind=KIND_CODES[c.kind],
         ts=float(c.ts),
@@ -41,7 +48,15 @@ def control_params(scenario, psi_hat0: complex = 0j) -> ControlParams:
         transient_threshold=float(c.transient_threshold),
         psi_hat0=complex(psi_hat0),
         current_shape=1 if c.kind in ("kang_sul", "shyu") else 0,
-        model=scenario.controller_machine().model(),
+        model=machine.model(),
+        delay_compensation=int(bool(c.delay_compensation)),
+        torque_kp=float(c.torque_kp if c.torque_kp is not None else kp),
+        torque_ti=float(c.torque_ti if c.torque_ti is not None else ti),
+        horizon=int(c.horizon),
+        flux_weight=float(c.flux_weight),
+        switching_weight=float(c.switching_weight),
+        torque_nom=float(machine.T_nom),
+        flux_nom=float(machine.psi_nom),
     )
 
 

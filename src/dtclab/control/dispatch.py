@@ -4,16 +4,23 @@ from __future__ import annotations
 
 import numba
 
+from .deadbeat import deadbeat_step
 from .duty import duty_step
 from .hysteresis import conventional_step
-from .params import CONVENTIONAL, PREDICTIVE
+from .mptc import mptc_step
+from .params import CONVENTIONAL, DEADBEAT, MPTC, PREDICTIVE, SVM
 from .predictive import predictive_step
+from .svm import svm_step
 
 
 @numba.njit(cache=True, inline="always")
 def controller_step(cp, cs, k: int, torque_ref: float, smp, vdc: float, omega_m: float,
                     plan_prev, plan_cur, plan_out, log_row) -> None:
     """Run period k's decision of the built-in controller ``cp.kind``.
+
+    Every built-in controller is a function of exactly these arguments — the interface a compiled
+    user controller implements too (:mod:`dtclab.control.compiled`); the engine calls the built-ins
+    through this dispatch (compiled in, no indirection) and a user's through a function pointer.
 
     Parameters
     ----------
@@ -39,6 +46,12 @@ def controller_step(cp, cs, k: int, torque_ref: float, smp, vdc: float, omega_m:
         conventional_step(cp, cs, k, torque_ref, smp, vdc, omega_m, plan_prev, plan_cur, plan_out, log_row)
     elif cp.kind == PREDICTIVE:
         predictive_step(cp, cs, k, torque_ref, smp, vdc, omega_m, plan_prev, plan_cur, plan_out, log_row)
+    elif cp.kind == MPTC:
+        mptc_step(cp, cs, k, torque_ref, smp, vdc, omega_m, plan_prev, plan_cur, plan_out, log_row)
+    elif cp.kind == SVM:
+        svm_step(cp, cs, k, torque_ref, smp, vdc, omega_m, plan_prev, plan_cur, plan_out, log_row)
+    elif cp.kind == DEADBEAT:
+        deadbeat_step(cp, cs, k, torque_ref, smp, vdc, omega_m, plan_prev, plan_cur, plan_out, log_row)
     else:
         duty_step(cp, cs, k, torque_ref, smp, vdc, omega_m, plan_prev, plan_cur, plan_out, log_row)
 

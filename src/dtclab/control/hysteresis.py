@@ -70,6 +70,8 @@ def log_decision(r, t: float, t_apply: float, torque_ref: float, torque_est: flo
     r.slope_active = 0.0  # duty-ratio DTC fills these three in after this call
     r.slope_zero = 0.0
     r.saturated = 0
+    r.vs_ref = 0j  # DTC-SVM and deadbeat fill this in, MPTC the cost
+    r.cost = 0.0
 
 
 @numba.njit(cache=True, inline="always")

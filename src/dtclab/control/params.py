@@ -11,7 +11,14 @@ CONVENTIONAL = 0
 PREDICTIVE = 1
 KANG_SUL = 2
 SHYU = 3
-KIND_CODES = {"conventional": CONVENTIONAL, "predictive": PREDICTIVE, "kang_sul": KANG_SUL, "shyu": SHYU}
+SVM = 4
+DEADBEAT = 5
+MPTC = 6
+KIND_CODES = {"conventional": CONVENTIONAL, "predictive": PREDICTIVE, "kang_sul": KANG_SUL, "shyu": SHYU,
+              "svm": SVM, "deadbeat": DEADBEAT, "mptc": MPTC}
+#: Most segments each kind's plan has: one vector (hysteresis, MPTC), zero–active–zero (duty ratio),
+#: the symmetric seven-segment space-vector sequence 000–a–b–111–b–a–000 (DTC-SVM, deadbeat).
+PLAN_SEGMENTS = {"conventional": 1, "predictive": 1, "kang_sul": 3, "shyu": 3, "svm": 7, "deadbeat": 7, "mptc": 1}
 
 ESTIMATOR_CODES = {"voltage_model": 0, "ideal": 1}
 FLUX_PREDICTION_CODES = {"summarized": 0, "basic": 1, "none": 2}
@@ -53,6 +60,20 @@ class ControlParams(NamedTuple):
         period (duty-ratio DTC; uses σLs); 0: plain trapezoid (hysteresis DTC, no parameter).
     model : ElectricalModel
         The controller's own machine model (nominal parameters × ``control.model_scale``).
+    delay_compensation : int
+        DTC-SVM, deadbeat, MPTC with ``delay = 1``: 1 predicts the state at the start of the applied
+        period through the plan in flight with the controller's model; 0 (the labelled
+        uncompensated variant) uses the estimate at the sample as if it were that state.
+    torque_kp : float
+        DTC-SVM torque PI: proportional gain, flux-angle increment per torque error [rad/(N·m)].
+    torque_ti : float
+        DTC-SVM torque PI: integral time [s].
+    horizon : int
+        MPTC prediction horizon N [periods].
+    flux_weight, switching_weight : float
+        MPTC cost weights of the normalised flux error and of each commutation [-].
+    torque_nom, flux_nom : float
+        MPTC normalisation: the machine's nominal torque [N·m] and flux [Wb].
     """
 
     kind: int
@@ -70,3 +91,11 @@ class ControlParams(NamedTuple):
     psi_hat0: complex
     current_shape: int
     model: ElectricalModel
+    delay_compensation: int = 1
+    torque_kp: float = 0.0
+    torque_ti: float = 1.0
+    horizon: int = 1
+    flux_weight: float = 1.0
+    switching_weight: float = 0.0
+    torque_nom: float = 1.0
+    flux_nom: float = 1.0

@@ -116,13 +116,36 @@ def speed_cache(m, mech, omega_m: float, ts: float):
     return transition_from(m, md, ts), equilibrium_gain(m, omega_e), md
 
 
-@numba.njit(cache=True)
-def run_builtin(k_start: int, k_end: int, m, mech, sens, vdc: float, ts: float, delay: int,
-                ref_times, ref_values, cp, cstate, samples, plans, pst, seg, log) -> None:
-    """Periods ``k_start … k_end − 1`` with a built-in controller: the period loop of DESIGN.md §2.
+@numba.njit(cache=True, inline="always")
+def _plan_fault(plan, ts: float, width: int) -> int:
+    """0 if a compiled user controller's plan is valid, else a code for what is wrong with it:
+    1 segment count outside 1…width, 2 a vector index outside 0…7, 3 a duration negative or not
+    finite, 4 durations that do not sum to ts."""
+    n = plan.n
+    if n < 1 or n > width:
+        return 1
+    total = 0.0
+    for j in range(n):
+        if plan.vec[j] < 0 or plan.vec[j] > 7:
+            return 2
+        d = plan.dur[j]
+        if not (d >= 0.0 and d <= ts):
+            return 3
+        total += d
+    if abs(total - ts) > 1e-9 * ts:
+        return 4
+    return 0
 
-    ``cstate``, ``samples``, ``pst`` are one-record arrays; ``plans`` has one record per period
-    plus one (a delayed decision writes ahead); ``log`` one row per period.
+
+@numba.njit(cache=True, inline="always")
+def _periods(step, k_start: int, k_end: int, m, mech, sens, vdc: float, ts: float, delay: int,
+             ref_times, ref_values, cp, cstate, samples, plans, pst, seg, log, check_width: int):
+    """The period loop of DESIGN.md §2 for the controller ``step`` (the interface of
+    :func:`~dtclab.control.dispatch.controller_step`).
+
+    With ``check_width > 0`` (a user's compiled controller) every plan is checked
+    (:func:`_plan_fault`) and the controller's log row gets its times and reference. Returns
+    ``(-1, 0)``, or ``(k, fault)`` for the first period whose plan was invalid (the run stops there).
     """
     p = pst[0]
     cs = cstate[0]
@@ -137,10 +160,46 @@ def run_builtin(k_start: int, k_end: int, m, mech, sens, vdc: float, ts: float, 
         if delay == 0:
             for j in range(smp.n):
                 take_sample(m, sens, p, smp, j)
-            controller_step(cp, cs, k, t_ref, smp, vdc, smp.omega_m, prev, plans[k], plans[k], log[k])
+            step(cp, cs, k, t_ref, smp, vdc, smp.omega_m, prev, plans[k], plans[k], log[k])
+            if check_width > 0:
+                fault = _plan_fault(plans[k], ts, check_width)
+                if fault != 0:
+                    return k, fault
         execute_period(k, m, mech, sens, vdc, ts, delay, smp, plans[k], p, seg, phi_ts, gain, md)
         if delay == 1:
-            controller_step(cp, cs, k, t_ref, smp, vdc, smp.omega_m, prev, plans[k], plans[k + 1], log[k])
+            step(cp, cs, k, t_ref, smp, vdc, smp.omega_m, prev, plans[k], plans[k + 1], log[k])
+            if check_width > 0:
+                fault = _plan_fault(plans[k + 1], ts, check_width)
+                if fault != 0:
+                    return k, fault
+        if check_width > 0:
+            r = log[k]
+            r.t = k * ts + smp.t[smp.n - 1]
+            r.t_apply = (k + delay) * ts
+            r.torque_ref = t_ref
+    return -1, 0
+
+
+@numba.njit(cache=True)
+def run_builtin(k_start: int, k_end: int, m, mech, sens, vdc: float, ts: float, delay: int,
+                ref_times, ref_values, cp, cstate, samples, plans, pst, seg, log) -> None:
+    """Periods ``k_start … k_end − 1`` with a built-in controller: the period loop of DESIGN.md §2.
+
+    ``cstate``, ``samples``, ``pst`` are one-record arrays; ``plans`` has one record per period
+    plus one (a delayed decision writes ahead); ``log`` one row per period.
+    """
+    _periods(controller_step, k_start, k_end, m, mech, sens, vdc, ts, delay, ref_times, ref_values, cp, cstate,
+             samples, plans, pst, seg, log, 0)
+
+
+@numba.njit(cache=True)
+def run_user(step, k_start: int, k_end: int, m, mech, sens, vdc: float, ts: float, delay: int,
+             ref_times, ref_values, cp, cstate, samples, plans, pst, seg, log, width: int):
+    """:func:`run_builtin` for a user's compiled controller ``step`` (a first-class function of the
+    controller interface, :mod:`dtclab.control.compiled`), checking every plan it writes against
+    ``width`` segments; returns ``(-1, 0)`` or ``(period, fault code)`` of the first invalid plan."""
+    return _periods(step, k_start, k_end, m, mech, sens, vdc, ts, delay, ref_times, ref_values, cp, cstate,
+                    samples, plans, pst, seg, log, width)
 
 
 @numba.njit(cache=True)

@@ -14,8 +14,10 @@ from typing import Any, Callable, Optional
 import numpy as np
 
 from ..control.builtin import control_params, new_plans, new_samples
+from ..control.compiled import CompiledController
+from ..control.params import PLAN_SEGMENTS
 from ..control.protocol import Controller, Measurement
-from .loop import execute_period_at, run_builtin, speed_cache, take_samples_at
+from .loop import execute_period_at, run_builtin, run_user, speed_cache, take_samples_at
 from ..common.errors import DtclabInputError
 from ..model.machine import rpm_to_rad_s
 from ..model.mechanics import MechanicalParams
@@ -32,8 +34,10 @@ from .trajectory import evaluate_at
 #: Periods per compiled call; between calls the progress callback is told how far the run is.
 CHUNK_PERIODS = 20_000
 
-#: Most segments a built-in controller's plan has (zero–active–zero); sizes the segment buffer.
-BUILTIN_PLAN_SEGMENTS = 3
+#: What a compiled user controller's plan fault code means (:func:`dtclab.engine.loop.run_user`).
+PLAN_FAULTS = {1: "its segment count is outside 1…controller.plan_segments",
+               2: "a vector index is outside 0…7", 3: "a duration is negative, not finite or longer than control.ts",
+               4: "its durations do not sum to control.ts"}
 
 ProgressFn = Callable[[int, int], None]
 
@@ -67,7 +71,7 @@ def initial_state(sc: Scenario) -> tuple[complex, complex]:
 class _Run:
     """Arrays and compiled parameters of one run (internal)."""
 
-    def __init__(self, sc: Scenario, plan_width: int) -> None:
+    def __init__(self, sc: Scenario, plan_width: int, log_written: bool = False) -> None:
         self.sc = sc
         self.plant = sc.plant_machine()
         self.m = self.plant.model()
@@ -92,7 +96,7 @@ class _Run:
         # written before read (the segments up to n_segments; every log row by the built-in
         # controllers): no zero-filling, which also spares the page faults of fresh zero pages
         self.seg = np.empty(self.n * (plan_width + len(self.sample_times)) + 1, SEGMENT_DTYPE)
-        self.log = (np.empty if plan_width == BUILTIN_PLAN_SEGMENTS else np.zeros)(self.n, LOG_DTYPE)
+        self.log = (np.empty if log_written else np.zeros)(self.n, LOG_DTYPE)
         seed_noise(sc.sensing.seed)
 
 
@@ -103,6 +107,22 @@ def _run_compiled(run: _Run, progress: Optional[ProgressFn]) -> None:
         k1 = min(k0 + CHUNK_PERIODS, run.n)
         run_builtin(k0, k1, run.m, run.mech, run.sens, run.vdc, run.ts, run.delay, run.ref_times,
                     run.ref_values, cp, cstate, run.samples, run.plans, run.pst, run.seg, run.log)
+        if progress is not None:
+            progress(k1, run.n)
+
+
+def _run_compiled_user(run: _Run, ctrl: CompiledController, progress: Optional[ProgressFn]) -> None:
+    cp = ctrl.params(run.sc, run.psi_hat0)
+    cstate = np.zeros(1, ctrl.state_dtype)
+    step = ctrl.bind(cp, cstate, run.samples, run.plans, run.log)
+    for k0 in range(0, run.n, CHUNK_PERIODS):
+        k1 = min(k0 + CHUNK_PERIODS, run.n)
+        k, fault = run_user(step, k0, k1, run.m, run.mech, run.sens, run.vdc, run.ts, run.delay, run.ref_times,
+                            run.ref_values, cp, cstate, run.samples, run.plans, run.pst, run.seg, run.log,
+                            ctrl.plan_segments)
+        if k >= 0:
+            raise DtclabInputError("controller.plan", f"invalid plan for period {k + run.delay} (computed in "
+                                   f"period {k}): {PLAN_FAULTS[fault]}")
         if progress is not None:
             progress(k1, run.n)
 
@@ -186,8 +206,10 @@ def simulate(scenario: "Scenario | dict | str | None" = None, controller: Option
     scenario : Scenario, dict, path or None
         A validated scenario, a document / TOML path for :func:`~dtclab.input.scenario.load_scenario`,
         or None for the embedded default (Kaboli's 5.5 kW machine, conventional DTC, 1300 rpm).
-    controller : Controller, optional
-        A plain-Python controller to use instead of the built-in ``control.kind``.
+    controller : Controller or CompiledController, optional
+        A controller to use instead of the built-in ``control.kind``: a plain-Python one (the
+        :class:`~dtclab.control.protocol.Controller` protocol) or a compiled one
+        (:class:`~dtclab.control.compiled.CompiledController`, run inside the compiled loop).
     progress : callable(done, total), optional
         Called with the number of periods simulated so far.
 
@@ -198,10 +220,14 @@ def simulate(scenario: "Scenario | dict | str | None" = None, controller: Option
     """
     sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
     sc = sc.resolved()
-    run = _Run(sc, BUILTIN_PLAN_SEGMENTS if controller is None else MAX_PLAN_SEGMENTS)
     if controller is None:
+        run = _Run(sc, PLAN_SEGMENTS[sc.control.kind], log_written=True)
         _run_compiled(run, progress)
+    elif isinstance(controller, CompiledController):
+        run = _Run(sc, controller.plan_segments)
+        _run_compiled_user(run, controller, progress)
     else:
+        run = _Run(sc, MAX_PLAN_SEGMENTS)
         _run_python(run, controller, progress)
     seg = run.seg[: run.pst[0]["n_segments"]]
     metrics = compute_metrics(run.m, seg, sc.operation.settle, sc.operation.duration, sc.flux_ref,

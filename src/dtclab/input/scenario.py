@@ -22,6 +22,7 @@ import tomli_w
 from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, ValidationError, model_validator
 
 from ..common.errors import DtclabInputError
+from ..common.records import MAX_HORIZON
 from ..model.machine import MachineParams, machine_preset, preset_names, rpm_to_rad_s
 from ..model.steady import steady_state
 
@@ -77,7 +78,7 @@ class ControlSection(BaseModel):
     """``[control]``: the controller and its estimator."""
 
     model_config = _CONFIG
-    kind: Literal["conventional", "predictive", "kang_sul", "shyu"] = "conventional"
+    kind: Literal["conventional", "predictive", "kang_sul", "shyu", "svm", "deadbeat", "mptc"] = "conventional"
     ts: float = _f(133e-6, "s", ge=1e-6, le=0.1)
     delay: int = _f(1, "periods", ge=0, le=1)
     torque_band: float = _f(1.0, "N·m", gt=0, le=1e6)
@@ -91,6 +92,12 @@ class ControlSection(BaseModel):
     current_predictor: Literal["extrapolation", "model"] = "extrapolation"
     transient_threshold: float = _f(1.0, "-", gt=0, le=1e6)
     model_scale: Scale = Scale()
+    delay_compensation: bool = True
+    torque_kp: Optional[float] = _f(None, "rad/(N·m)", gt=0, le=1e3)
+    torque_ti: Optional[float] = _f(None, "s", gt=0, le=1e3)
+    horizon: int = _f(1, "periods", ge=1, le=MAX_HORIZON)
+    flux_weight: float = _f(1.0, "-", ge=0, le=1e6)
+    switching_weight: float = _f(0.0, "-", ge=0, le=1e6)
 
 
 class OperationSection(BaseModel):
@@ -264,7 +271,7 @@ def _check_cross(sc: Scenario) -> None:
     if c.kind == "predictive":
         if c.current_predictor == "extrapolation" and len(st) != 2:
             raise DtclabInputError("control.sample_times", f"the predictive controller extrapolates from exactly 2 samples, got {list(st)}")
-    if c.kind in ("kang_sul", "shyu", "conventional") and st[0] != 0.0:
+    if c.kind in ("kang_sul", "shyu", "conventional", "svm", "deadbeat", "mptc") and st[0] != 0.0:
         raise DtclabInputError("control.sample_times", f"the {c.kind} controller samples at t_k: the first instant must be 0.0, got {list(st)}")
     for i, stp in enumerate(op.torque_steps):
         if len(stp) != 2:

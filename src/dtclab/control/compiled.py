@@ -1,0 +1,119 @@
+"""Compiled user controllers: a controller written with numba, run inside the compiled period loop.
+
+A user controller at compiled speed is one function with the arguments every built-in
+controller takes (:func:`~dtclab.control.dispatch.controller_step`)::
+
+    @numba.njit(cache=True)
+    def step(cp, cs, k, torque_ref, smp, vdc, omega_m, plan_prev, plan_cur, plan_out, log_row) -> None
+
+* ``cp`` — the controller's parameters: any value numba can type (a ``NamedTuple`` of numbers,
+  possibly nested), built once per run by ``CompiledController.params(scenario, psi_hat0)``;
+  by default dtclab's own :class:`~dtclab.control.params.ControlParams` of the scenario (``ts``,
+  ``delay``, ``flux_ref``, ``estimator``, ``psi_hat0``, the controller's machine ``model``, the
+  MPTC weights, …);
+* ``cs`` — the controller's memory: one record of the user's ``state_dtype`` (zeros at the start);
+  with the fields of :data:`~dtclab.common.records.CONTROLLER_STATE_FIELDS` dtclab's estimators
+  and predictors (``estimate_flux``, ``state_at_apply``, …) work on it directly;
+* ``k``, ``torque_ref`` — the period index and T* [N·m];
+* ``smp`` — the period's samples (``SAMPLES_DTYPE``: ``t``, ``n``, ``i_s``, ``psi_true``);
+  ``vdc``, ``omega_m`` — measured DC-link voltage [V] and speed [rad/s];
+* ``plan_prev``, ``plan_cur`` — the plans of periods k−1 and k (``PLAN_DTYPE``); ``plan_out`` —
+  the plan to write: period ``k + delay``'s, ``n`` segments ``(vec[j], dur[j])`` filling ``ts``;
+* ``log_row`` — the period's ``LOG_DTYPE`` row (zeros; ``t``, ``t_apply``, ``torque_ref`` are
+  filled in by the engine, the rest is the controller's to use).
+
+The samples are taken at ``control.sample_times`` and the plan applies after ``control.delay``,
+as for the built-ins. Every plan is checked in the loop (segment count, vector indices,
+durations): an invalid one stops the run with a one-line :class:`~dtclab.common.errors.DtclabInputError`.
+
+**How the engine calls it** — a numba first-class function (``types.FunctionType``): the loop
+(:func:`dtclab.engine.loop.run_user`) is compiled and cached once per *signature* (the types of
+``cp`` and ``cs``), and the user's function is called through its address. Passing the numba
+dispatcher itself would specialise the loop on that very function object, whose type name holds
+its memory address: numba then recompiles the loop in every new process and adds a cache file
+each time; closures over the function have the same problem (the cell contents, pickled with a
+fresh id, are part of the cache key). The indirect call costs about a nanosecond per period.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+import numba
+import numpy as np
+from numba import types
+from numba.core import typing
+from numba.core.registry import CPUDispatcher
+
+from ..common.errors import DtclabInputError
+from ..common.records import CONTROLLER_STATE_DTYPE, MAX_PLAN_SEGMENTS
+from .builtin import control_params
+
+
+def _wrapper_address(dispatcher, sig) -> int:
+    """Address of the compiled C wrapper of ``dispatcher`` for ``sig`` (compiled or loaded from its cache)."""
+    cres = dispatcher.get_compile_result(sig)
+    return cres.library.get_pointer_to_function(cres.fndesc.llvm_cfunc_wrapper_name)
+
+
+class StepFunction(types.WrapperAddressProtocol):
+    """A user's compiled step as a numba first-class function of one signature."""
+
+    def __init__(self, dispatcher, sig) -> None:
+        self._dispatcher = dispatcher
+        self._sig = sig
+
+    def __wrapper_address__(self) -> int:
+        return _wrapper_address(self._dispatcher, self._sig)
+
+    def signature(self):
+        return self._sig
+
+
+@dataclass(frozen=True)
+class CompiledController:
+    """A controller compiled with numba, run by ``dtclab.simulate(scenario, controller=...)``.
+
+    Parameters
+    ----------
+    step : numba dispatcher
+        ``@numba.njit`` function of the interface above.
+    state_dtype : numpy dtype
+        The record ``cs`` (one, zero-initialised per run); default: the built-ins' state.
+    params : callable(scenario, psi_hat0) -> cp
+        Builds ``cp`` from the resolved scenario and the flux estimate at the first sample [Wb]
+        (the steady state the run starts from); default: dtclab's ``control_params``.
+    plan_segments : int
+        Most segments the controller's plans have, 1…8 (sizes the engine's segment buffer).
+    """
+
+    step: Any
+    state_dtype: np.dtype = CONTROLLER_STATE_DTYPE
+    params: Callable[[Any, complex], Any] = field(default=control_params)
+    plan_segments: int = MAX_PLAN_SEGMENTS
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.step, CPUDispatcher):
+            raise DtclabInputError("controller.step", f"must be a numba.njit function, got {type(self.step).__name__}")
+        dt = np.dtype(self.state_dtype)
+        if dt.names is None:
+            raise DtclabInputError("controller.state_dtype", "must be a numpy structured dtype (the state record)")
+        if isinstance(self.plan_segments, bool) or not isinstance(self.plan_segments, int) \
+                or not 1 <= self.plan_segments <= MAX_PLAN_SEGMENTS:
+            raise DtclabInputError("controller.plan_segments",
+                                   f"must be an integer 1…{MAX_PLAN_SEGMENTS}, got {self.plan_segments!r}")
+
+    def bind(self, cp, cstate: np.ndarray, samples: np.ndarray, plans: np.ndarray, log: np.ndarray) -> StepFunction:
+        """The step as a first-class function of the signature these arguments give it."""
+        plan = numba.typeof(plans[0])
+        sig = typing.signature(types.void, numba.typeof(cp), numba.typeof(cstate[0]), types.int64, types.float64,
+                               numba.typeof(samples[0]), types.float64, types.float64, plan, plan, plan,
+                               numba.typeof(log[0]))
+        try:
+            _wrapper_address(self.step, sig)
+        except numba.core.errors.TypingError as exc:
+            first = str(exc).strip().splitlines()
+            raise DtclabInputError("controller.step", "does not compile for the controller interface: "
+                                   + (first[0] if first else type(exc).__name__)) from None
+        return StepFunction(self.step, sig)

@@ -1,0 +1,133 @@
+"""Finite-set model-predictive torque control (FS-MPTC) with horizon N.
+
+After Rodríguez & Cortés, *Predictive Control of Power Converters and Electrical Drives*, Wiley
+2012 (ch. on predictive torque control), and Geyer, *Model Predictive Control of High Power
+Converters and Industrial Drives*, Wiley 2016 (horizon-N search). Each period:
+
+1. the state at the sample is estimated and, with ``delay = 1``, predicted to the start of the
+   applied period through the vector in flight (:func:`~dtclab.control.prediction.state_at_apply`);
+2. every sequence of vectors ``v_1 … v_N ∈ {0, …, 6}`` (0: the zero state with the fewest
+   commutations from the one before, as the inverter resolves it) is predicted exactly with the
+   controller's model, one period per vector (:func:`~dtclab.control.prediction.advance_period`);
+3. its cost sums, over the N steps,
+
+   ``((T* − T̂_j)/T_nom)² + λ_ψ ((ψ* − |ψ̂_s,j|)/ψ_nom)² + λ_sw · (commutations of step j)``
+
+   (``λ_ψ = control.flux_weight``, ``λ_sw = control.switching_weight``; ``T_nom``, ``ψ_nom`` the
+   machine's nominal values), with ``T̂_j``, ``ψ̂_s,j`` at the end of step j;
+4. the first vector of the cheapest sequence is applied (receding horizon).
+
+The search is exact. N = 1 tries the seven vectors. For N ≥ 2 a depth-first branch-and-bound
+finds the same optimum as enumerating all 7^N sequences: every stage cost is ≥ 0, so a branch
+whose partial cost already reaches the best complete sequence is cut; the greedy sequence
+(each step the best one-step choice) gives the first bound.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from ..model.inverter import commutations, resolve_state, vector_voltage
+from .hysteresis import log_decision
+from .estimators import torque_estimate
+from ..model.inverter import sector as sector_of
+from .plan import write_single
+from .prediction import free_response, issue_forced, state_at_apply
+
+
+@numba.njit(cache=True, inline="always")
+def stage_cost(cp, cs, fs: complex, fr: complex, v: int, sw_prev: int, torque_ref: float, vdc: float):
+    """One step of the search from the free response ``(fs, fr)`` [Wb] of the state before it.
+
+    Returns ``(cost, ψ_s, ψ_r, switching state)`` after applying vector ``v`` for one period.
+    """
+    u = vector_voltage(v, vdc)
+    ps = fs + cs.pc_force[0] * u
+    pr = fr + cs.pc_force[1] * u
+    st = resolve_state(v, sw_prev)
+    et = (torque_ref - cp.model.kt * (ps * np.conj(pr)).imag) / cp.torque_nom
+    ef = (cp.flux_ref - abs(ps)) / cp.flux_nom
+    return et * et + cp.flux_weight * ef * ef + cp.switching_weight * commutations(sw_prev, st), ps, pr, st
+
+
+@numba.njit(cache=True, inline="always")
+def _best_step(cp, cs, fs: complex, fr: complex, sw: int, torque_ref: float, vdc: float):
+    best = np.inf
+    bv = 0
+    bs = fs
+    br = fr
+    bst = sw
+    for v in range(7):
+        c, ps, pr, st = stage_cost(cp, cs, fs, fr, v, sw, torque_ref, vdc)
+        if c < best:
+            best = c
+            bv = v
+            bs = ps
+            br = pr
+            bst = st
+    return best, bv, bs, br, bst
+
+
+@numba.njit(cache=True)
+def mptc_search(cp, cs, ps0: complex, pr0: complex, sw0: int, torque_ref: float, vdc: float):
+    """Cheapest vector sequence over ``cp.horizon`` periods from ``(ψ_s0, ψ_r0)`` and switching
+    state ``sw0``: returns ``(first vector, its horizon cost)``; the sequence is left in ``cs.mp_seq``."""
+    n = cp.horizon
+    fs, fr = free_response(cs, ps0, pr0)
+    best, v1, s, r, sw = _best_step(cp, cs, fs, fr, sw0, torque_ref, vdc)
+    cs.mp_seq[0] = v1
+    if n == 1:
+        return v1, best
+    for d in range(1, n):  # the greedy sequence: the first bound
+        fs2, fr2 = free_response(cs, s, r)
+        c, v, s, r, sw = _best_step(cp, cs, fs2, fr2, sw, torque_ref, vdc)
+        best += c
+        cs.mp_seq[d] = v
+    cs.mp_s[0] = fs
+    cs.mp_r[0] = fr
+    cs.mp_sw[0] = sw0
+    cs.mp_cost[0] = 0.0
+    cs.mp_v[0] = -1
+    d = 0
+    while d >= 0:
+        v = cs.mp_v[d] + 1
+        if v > 6:
+            d -= 1
+            continue
+        cs.mp_v[d] = v
+        c, ps, pr, st = stage_cost(cp, cs, cs.mp_s[d], cs.mp_r[d], v, cs.mp_sw[d], torque_ref, vdc)
+        c += cs.mp_cost[d]
+        if c >= best:
+            continue
+        if d == n - 1:
+            best = c
+            for j in range(n):
+                cs.mp_seq[j] = cs.mp_v[j]
+            continue
+        fs2, fr2 = free_response(cs, ps, pr)
+        cs.mp_s[d + 1] = fs2
+        cs.mp_r[d + 1] = fr2
+        cs.mp_sw[d + 1] = st
+        cs.mp_cost[d + 1] = c
+        cs.mp_v[d + 1] = -1
+        d += 1
+    return cs.mp_seq[0], best
+
+
+@numba.njit(cache=True)
+def mptc_step(cp, cs, k: int, torque_ref: float, smp, vdc: float, omega_m: float,
+              plan_prev, plan_cur, plan_out, log_row) -> None:
+    """One period of FS-MPTC (module docstring); writes ``plan_out`` (period k + delay)."""
+    i1 = smp.i_s[0]
+    psi, ps0, pr0, i0 = state_at_apply(cp, cs, smp, vdc, cp.model.pp * omega_m, plan_prev, plan_cur)
+    v, cost = mptc_search(cp, cs, ps0, pr0, cs.sw_state, torque_ref, vdc)
+    write_single(plan_out, cp.ts, v)
+    cs.sw_state = resolve_state(v, cs.sw_state)
+    u = vector_voltage(v, vdc)
+    issue_forced(cs, cs.pc_force[0] * u, cs.pc_force[1] * u)
+    t0 = cp.model.kt * (ps0 * np.conj(pr0)).imag
+    log_decision(log_row, k * cp.ts + smp.t[0], (k + cp.delay) * cp.ts, torque_ref,
+                 torque_estimate(cp.model.pp, psi, i1), abs(psi), t0, abs(ps0), 0, 0, sector_of(ps0), v,
+                 cp.ts if v != 0 else 0.0, i1, i0)
+    log_row.cost = cost
