@@ -2,7 +2,13 @@
 
 Part 1 times ``compute_points`` (what a sweep worker runs: scenario, engine, metrics) for the
 points of ``bench_sweep.py`` (0.2 s runs, 0.1 s settle), per controller kind, and prints the
-cost per point and per simulated period, with the ratio to conventional DTC.
+cost per point and per simulated period, with the ratio to conventional DTC; then the compiled
+period loop alone (controller and exact propagation, no metrics) per period at 1300 rpm. Goals
+(issue #12): DTC-SVM, deadbeat and MPTC with N = 1 within 2x conventional.
+
+Part 1b times the user controllers of ``examples/``: the compiled FS-MPTC
+(``mpc_controller.py``, a ``CompiledController``) against the built-in ``mptc`` with N = 1
+(goal: within 1.5x), and the plain-Python one (``mpc_python.py``), per period.
 
 Part 2 times the transition matrix ``e^{A dt}`` (:func:`dtclab.model.propagation.transition_from`,
 one or two complex exponentials) against the textbook Cayley–Hamilton evaluation with
@@ -15,17 +21,72 @@ from __future__ import annotations
 
 import argparse
 import cmath
+import importlib.util
+import sys
 import time
+from pathlib import Path
 
 import numba
 import numpy as np
 
+import dtclab
+from dtclab.common.records import CONTROLLER_STATE_DTYPE
+from dtclab.control.builtin import control_params
+from dtclab.engine.loop import run_builtin, run_user
+from dtclab.engine.simulation import _Run
 from dtclab.model.machine import machine_preset
 from dtclab.model.propagation import modes, transition, transition_from
 from dtclab.runs.sweep import _warm_up, compute_points
 from dtclab.input.sweepspec import load_sweep
 
-KINDS = ("conventional", "predictive", "kang_sul", "shyu")
+#: (label, control overrides) of every built-in controller timed
+KINDS = (("conventional", {}), ("predictive", {}), ("kang_sul", {}), ("shyu", {}), ("svm", {}),
+         ("deadbeat", {}), ("mptc", {}), ("mptc N=2", {"control.horizon": 2}), ("mptc N=3", {"control.horizon": 3}))
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
+
+def _example(name: str):
+    spec = importlib.util.spec_from_file_location(name, EXAMPLES / f"{name}.py")
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[name] = mod  # numba's cache re-imports a cached function's module by name
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def _scenario(label: str, overrides: dict, duration: float = 1.0):
+    kind = label.split()[0]
+    return dtclab.load_scenario(None, {"control.kind": kind, "operation.duration": duration,
+                                       "operation.settle": 0.5 * duration, "output.dt": 0.0, **overrides}).resolved()
+
+
+def _loop_cost(sc, repeat: int, controller=None) -> float:
+    """Seconds per period of the compiled period loop alone (built-in, or a CompiledController)."""
+    def once() -> float:
+        width = controller.plan_segments if controller is not None else 8
+        run = _Run(sc, width, log_written=controller is None)
+        if controller is None:
+            cp = control_params(sc, run.psi_hat0)
+            cs = np.zeros(1, CONTROLLER_STATE_DTYPE)
+        else:
+            cp = controller.params(sc, run.psi_hat0)
+            cs = np.zeros(1, controller.state_dtype)
+            step = controller.bind(cp, cs, run.samples, run.plans, run.log)
+        args = (0, run.n, run.m, run.mech, run.sens, run.vdc, run.ts, run.delay, run.ref_times, run.ref_values, cp,
+                cs, run.samples, run.plans, run.pst, run.seg, run.log)
+        t0 = time.perf_counter()
+        if controller is None:
+            run_builtin(*args)
+        else:
+            run_user(step, *args, controller.plan_segments)
+        return (time.perf_counter() - t0) / run.n
+    once()
+    return min(once() for _ in range(repeat))
+
+
+def _simulate_cost(sc, repeat: int, controller=None) -> float:
+    """Seconds per period of ``simulate`` (loop and metrics)."""
+    dtclab.simulate(sc, controller=controller)
+    return _best(lambda: dtclab.simulate(sc, controller=controller), repeat) / sc.n_periods
 
 
 @numba.njit(cache=True)
@@ -74,19 +135,40 @@ def main() -> None:
     args = ap.parse_args()
 
     speeds = [50.0 + 1350.0 * i / 49 for i in range(50)]
-    print("part 1: one sweep point (0.2 s run) per controller, best of", args.repeat)
-    ref = None
-    for kind in KINDS:
+    print("part 1: one sweep point (0.2 s run) per controller, best of", args.repeat,
+          "| the compiled loop alone at 1300 rpm (no metrics)")
+    ref = ref_loop = None
+    for label, over in KINDS:
+        axes = {"operation.speed_rpm": speeds, "control.kind": [label.split()[0]]}
+        axes.update({k: [v] for k, v in over.items()})
         sweep = load_sweep({"base": {"operation": {"duration": 0.2, "settle": 0.1}, "control": {"delay": 1}},
-                            "axes": {"operation.speed_rpm": speeds, "control.kind": [kind]}})
+                            "axes": axes})
         _warm_up(sweep.base)
         items = [(p.index, p.key, p.overrides) for p in sweep.points]
         compute_points(sweep.base, items[:2])
         per_point = _best(lambda sweep=sweep, items=items: compute_points(sweep.base, items), args.repeat) / len(items)
         periods = sweep.points[0].periods
+        loop = _loop_cost(_scenario(label, over), args.repeat)
         ref = ref or per_point
-        print(f"  {kind:12s}: {per_point * 1e3:6.3f} ms per point, {per_point / periods * 1e6:5.2f} us per period "
-              f"({per_point / ref:4.2f}x conventional)")
+        ref_loop = ref_loop or loop
+        print(f"  {label:12s}: {per_point * 1e3:6.3f} ms per point, {per_point / periods * 1e6:5.2f} us per period "
+              f"({per_point / ref:5.2f}x conventional) | loop {loop * 1e9:7.1f} ns per period "
+              f"({loop / ref_loop:5.2f}x conventional)")
+
+    print("part 1b: user controllers of examples/ against the built-in mptc (N = 1), 1300 rpm, best of", args.repeat)
+    compiled = _example("mpc_controller").COMPILED_MPC
+    plain = _example("mpc_python")
+    sc = _scenario("mptc", {}, 0.2)
+    user_sc = _scenario("conventional", {}, 0.2)  # the user controller replaces control.kind
+    builtin = (_simulate_cost(sc, args.repeat), _loop_cost(_scenario("mptc", {}), args.repeat))
+    user = (_simulate_cost(user_sc, args.repeat, compiled),
+            _loop_cost(_scenario("conventional", {}), args.repeat, compiled))
+    print(f"  built-in mptc       : {builtin[0] * 1e6:6.2f} us per period with metrics, loop {builtin[1] * 1e9:7.1f} ns")
+    print(f"  compiled user MPC   : {user[0] * 1e6:6.2f} us per period with metrics ({user[0] / builtin[0]:4.2f}x), "
+          f"loop {user[1] * 1e9:7.1f} ns ({user[1] / builtin[1]:4.2f}x built-in)")
+    short = _scenario("conventional", {}, 0.05)
+    py = _simulate_cost(short, 1, plain.FiniteSetMPC(short.controller_machine(), short.flux_ref))
+    print(f"  plain-Python MPC    : {py * 1e6:6.2f} us per period with metrics ({py / builtin[0]:4.0f}x built-in)")
 
     m = machine_preset("kaboli2008").model()
     dts = np.random.default_rng(1).uniform(0.0, 133e-6, 200_000)

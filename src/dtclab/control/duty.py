@@ -29,7 +29,8 @@ over both ``t_s`` and ``e0``: any centred triangle of peak-to-peak ``S1 t_s`` ha
 ``(S1 t_s)²/12``.
 
 With ``delay = 1`` the controller first advances its estimates to ``t_{k+1}`` through the plan
-already issued, with its own model (exact propagation), and designs the plan for that period.
+already issued, with its own model (exact propagation), and designs the plan for that period
+(``control.delay_compensation = false``: the labelled variant that uses the estimates at ``t_k``).
 """
 
 from __future__ import annotations
@@ -119,7 +120,7 @@ def duty_step(cp, cs, k: int, torque_ref: float, smp, vdc: float, omega_m: float
     t_est = torque_estimate(cp.model.pp, psi, i1)
     psi_r = rotor_flux_from(cp.model, psi, i1)
     omega_e = cp.model.pp * omega_m
-    if cp.delay == 1:
+    if cp.delay == 1 and cp.delay_compensation == 1:
         psi_s0, psi_r0 = model_advance(cp.model, omega_e, psi, psi_r, plan_cur, smp.t[0], vdc)
     else:
         psi_s0, psi_r0 = psi, psi_r
