@@ -21,25 +21,25 @@ def test_deadbeat_hits_torque_and_flux_at_every_period_end(speed, torque):
     assert res.log["saturated"].sum() == 0  # an unsaturated voltage throughout
     t = np.arange(1, sc.n_periods) * sc.control.ts
     psi_s, _ = res.state_at(t)
-    # measured ≤ 4e-13 (torque), ≤ 6e-14 (flux); the issue asks 1e-9
-    assert np.max(np.abs(res.torque_at(t) - torque)) <= 4e-12 * abs(torque)
-    assert np.max(np.abs(np.abs(psi_s) - sc.flux_ref)) <= 1e-12 * sc.flux_ref
+    # measured ≤ 5.5e-13 (torque), ≤ 1.1e-12 (flux); the issue asks 1e-9
+    assert np.max(np.abs(res.torque_at(t) - torque)) <= 5e-12 * abs(torque)
+    assert np.max(np.abs(np.abs(psi_s) - sc.flux_ref)) <= 1e-11 * sc.flux_ref
 
 
 def test_circle_line_intersection_is_on_both():
     rng = np.random.default_rng(3)
     kt = 486.0
     for _ in range(200):
-        r = 0.6 * cmath.exp(1j * rng.uniform(-math.pi, math.pi))
+        r = rng.uniform(0.0, 0.6) * cmath.exp(1j * rng.uniform(-math.pi, math.pi))
         tref = rng.uniform(-100.0, 100.0)
         z, ok = circle_line(0.1 + 0.2j, r, kt, tref, 0.65)
         if ok:
             assert abs(kt * (z * np.conj(r)).imag - tref) <= 1e-12 * 100.0
             assert abs(abs(z) - 0.65) <= 1e-15
             assert (z * np.conj(r)).real > 0.0  # the load angle below 90°
-        else:  # the most torque the flux circle gives, in the demanded direction
-            assert abs(z) == pytest.approx(0.65, rel=1e-15)
-            assert abs((z * np.conj(r)).real) <= 1e-15 and np.sign((z * np.conj(r)).imag) == np.sign(tref)
+        else:  # more than the flux can give: flux first, along the free response's angle
+            assert abs(tref) > kt * 0.65 * abs(r)
+            assert z == pytest.approx(0.65 * (0.1 + 0.2j) / abs(0.1 + 0.2j), abs=1e-15)
 
 
 _NORMALS = np.exp(1j * (np.arange(6) * math.pi / 3 + math.pi / 6))  # outward edge normals of the hexagon

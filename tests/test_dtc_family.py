@@ -101,3 +101,13 @@ def test_default_torque_pi_follows_the_stated_formula():
     t = 0.15 + np.arange(15, 40) * 133e-6
     assert np.max(np.abs(res.torque_at(t) - 20.0)) < 2.0
     assert not math.isnan(res.metrics["ripple_factor"])
+
+
+@pytest.mark.parametrize("kind", FAMILY)
+def test_start_from_a_demagnetised_machine(kind):
+    """From zero flux the controllers build the flux up (deadbeat: flux first while the torque is
+    out of reach) and then track T* and ψ*."""
+    for delay in (0, 1):
+        m = dtclab.simulate(dtclab.load_scenario(None, dict(BASE, **{"control.kind": kind, "control.delay": delay,
+                                                                     "operation.initial": "zero"}))).metrics
+        assert abs(m["torque_mean"] - 10.0) < 0.5 and abs(m["flux_mean"] - 0.65) < 0.01, (delay, m)

@@ -26,14 +26,15 @@ timing matters at second order in Ts). dtclab then solves ``T(t_{k+1}) = T*``,
 iterations from that solution: the end state is propagated exactly segment by segment, and its
 Jacobian with respect to ``V`` comes from moving the six switching instants ``s_i``,
 ``∂x(Ts)/∂s_i = e^{A(Ts − s_i)} B (u(s_i⁻) − u(s_i⁺))``. Quadratic convergence: in steady
-operation one step takes the residual from ~3e-5 to ~1e-13 (relative).
+operation one step takes the residual from ~3e-5 to ~1e-12 (relative).
 
-**Voltage limit** (the solution outside the hexagon, or no intersection). Criterion: *torque
-first* — if the torque line crosses the hexagon, the point of that chord closest to the
-deadbeat solution (its projection on the chord); if it misses the hexagon, the hexagon vertex
-closest to the line (the largest torque change toward T*). Without an intersection of line and
-circle (a torque the flux cannot give) the circle's point of largest torque, ``α = 0``, is the
-target. The modulator's own clamp (angle kept) then only removes rounding.
+**Voltage limit** (the solution outside the hexagon). Criterion: *torque first* — if the torque
+line crosses the hexagon, the point of that chord closest to the deadbeat solution (its
+projection on the chord); if it misses the hexagon, the hexagon vertex closest to the line (the
+largest torque change toward T*). **No intersection** of line and circle (a torque the flux
+cannot give, ``|T*| > k_T ψ* |ψ_r|``: while the flux builds up from zero, or beyond pull-out):
+flux first — the stator flux keeps its angle and goes to ψ*, clamped by the modulator along
+that angle.
 """
 
 from __future__ import annotations
@@ -87,16 +88,14 @@ def pattern_end(cp, cs, ps0: complex, pr0: complex, vs: complex, vdc: float):
 @numba.njit(cache=True)
 def circle_line(psi_sf: complex, r: complex, kt: float, torque_ref: float, flux_ref: float):
     """Kenny–Lorenz intersection of the torque line ``k_T Im(z conj r) = T*`` and the flux circle
-    ``|z| = ψ*``: returns ``(z, reachable)``; unreachable torque gives the circle's point of most torque."""
+    ``|z| = ψ*`` on the rotor-flux side: returns ``(z, reachable)``. A torque the flux cannot give
+    (``|T*| > k_T ψ* |r|``) gives flux first: ``z = ψ* ψ_sf/|ψ_sf|``."""
     mag = abs(r)
-    if mag < 1e-12:  # no rotor flux yet: no torque to control, build the flux up
+    beta = torque_ref / (kt * mag) if mag > 0.0 else np.inf
+    if not beta * beta <= flux_ref * flux_ref:
         m0 = abs(psi_sf)
         return (flux_ref * psi_sf / m0 if m0 > 0.0 else complex(flux_ref, 0.0)), False
-    rh = r / mag
-    beta = torque_ref / (kt * mag)
-    if beta * beta > flux_ref * flux_ref:
-        return complex(0.0, math.copysign(flux_ref, beta)) * rh, False
-    return complex(math.sqrt(flux_ref * flux_ref - beta * beta), beta) * rh, True
+    return complex(math.sqrt(flux_ref * flux_ref - beta * beta), beta) * (r / mag), True
 
 
 @numba.njit(cache=True)
@@ -147,8 +146,8 @@ def deadbeat_volt_seconds(cp, cs, ps0: complex, pr0: complex, torque_ref: float,
 
     Newton stops when the residual is below 1e-13 (relative) or after a step below 1e-4 of the
     hexagon's radius ``2/3 Vdc Ts``: the residual left is of the order of the step squared (measured
-    ~1e-13 of T* after the first step from the first-order solution, whose error is ~3e-5), and the
-    end state is then updated along the Jacobian.
+    ≤ 1e-12 relative after the first step from the first-order solution, whose error is ~3e-5), and
+    the end state is then updated along the Jacobian.
     """
     ts = cp.ts
     kt = cp.model.kt
@@ -185,11 +184,10 @@ def deadbeat_volt_seconds(cp, cs, ps0: complex, pr0: complex, torque_ref: float,
             vs = vs + complex(dx, dy)
             if abs(complex(dx, dy)) <= small:
                 return vs, False, s1 + dsx * dx + dsy * dy, r1 + drx * dx + dry * dy
-    if not ok:
-        # torque first on the first-order torque line Im(g V) = c
-        g = fs * np.conj(r) / ts
-        c = torque_ref / kt - (psf * np.conj(r)).imag
-        vs = torque_first(vs, g, c, vdc, ts)
+        if not ok:  # the deadbeat solution is outside the hexagon: torque first on the line Im(g V) = c
+            g = fs * np.conj(r) / ts
+            c = torque_ref / kt - (psf * np.conj(r)).imag
+            vs = torque_first(vs, g, c, vdc, ts)
     a, ta, b, tb, _ = svm_times(vs, vdc, ts)
     s1, r1 = centred_end(cs, centred_matrices(cp, cs, ta, tb), ps0, pr0, vector_voltage(a, vdc),
                          vector_voltage(b, vdc))
