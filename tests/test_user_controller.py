@@ -83,7 +83,16 @@ def test_invalid_compiled_plans_stop_the_run_with_one_line():
     assert "\n" not in str(err.value)
 
 
+@numba.njit
+def _wrong_field(cp, cs, k, torque_ref, smp, vdc, omega_m, plan_prev, plan_cur, plan_out, log_row):
+    plan_out.n = cs.no_such_field
+
+
 def test_compiled_controller_arguments_are_checked():
+    with pytest.raises(dtclab.DtclabInputError) as err:
+        dtclab.simulate(dtclab.load_scenario(None, SHORT), controller=dtclab.CompiledController(step=_wrong_field))
+    assert str(err.value).startswith("controller.step") and "no_such_field" in str(err.value)
+    assert "\n" not in str(err.value)
     with pytest.raises(dtclab.DtclabInputError, match="controller.step"):
         dtclab.CompiledController(step=lambda *a: None)
     with pytest.raises(dtclab.DtclabInputError, match="controller.plan_segments"):

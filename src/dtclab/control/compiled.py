@@ -38,6 +38,7 @@ fresh id, are part of the cache key). The indirect call costs about a nanosecond
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import lru_cache
 from typing import Any, Callable
 
 import numba
@@ -57,15 +58,29 @@ def _wrapper_address(dispatcher, sig) -> int:
     return cres.library.get_pointer_to_function(cres.fndesc.llvm_cfunc_wrapper_name)
 
 
+def _first_line(exc: Exception) -> str:
+    """The informative line of a numba compile error (its first lines name the pipeline stage)."""
+    lines = [x.strip() for x in str(exc).splitlines() if x.strip()]
+    useful = [x for x in lines if not x.startswith(("Failed in", "During:", "File", "^", "<source"))]
+    return (useful or lines or [""])[0][:200]
+
+
+@lru_cache(maxsize=64)
+def _record_type(dtype: np.dtype):
+    """numba's type of one record of ``dtype`` (``numba.typeof`` of a record costs ~80 µs)."""
+    return numba.from_dtype(dtype)
+
+
 class StepFunction(types.WrapperAddressProtocol):
     """A user's compiled step as a numba first-class function of one signature."""
 
-    def __init__(self, dispatcher, sig) -> None:
+    def __init__(self, dispatcher, sig, address: int) -> None:
         self._dispatcher = dispatcher
         self._sig = sig
+        self._address = address
 
     def __wrapper_address__(self) -> int:
-        return _wrapper_address(self._dispatcher, self._sig)
+        return self._address
 
     def signature(self):
         return self._sig
@@ -92,6 +107,7 @@ class CompiledController:
     state_dtype: np.dtype = CONTROLLER_STATE_DTYPE
     params: Callable[[Any, complex], Any] = field(default=control_params)
     plan_segments: int = MAX_PLAN_SEGMENTS
+    _functions: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if not isinstance(self.step, CPUDispatcher):
@@ -105,15 +121,18 @@ class CompiledController:
                                    f"must be an integer 1…{MAX_PLAN_SEGMENTS}, got {self.plan_segments!r}")
 
     def bind(self, cp, cstate: np.ndarray, samples: np.ndarray, plans: np.ndarray, log: np.ndarray) -> StepFunction:
-        """The step as a first-class function of the signature these arguments give it."""
-        plan = numba.typeof(plans[0])
-        sig = typing.signature(types.void, numba.typeof(cp), numba.typeof(cstate[0]), types.int64, types.float64,
-                               numba.typeof(samples[0]), types.float64, types.float64, plan, plan, plan,
-                               numba.typeof(log[0]))
-        try:
-            _wrapper_address(self.step, sig)
-        except numba.core.errors.TypingError as exc:
-            first = str(exc).strip().splitlines()
-            raise DtclabInputError("controller.step", "does not compile for the controller interface: "
-                                   + (first[0] if first else type(exc).__name__)) from None
-        return StepFunction(self.step, sig)
+        """The step as a first-class function of the signature these arguments give it (compiled,
+        or loaded from the step's cache, once per signature)."""
+        plan = _record_type(plans.dtype)
+        sig = typing.signature(types.void, numba.typeof(cp), _record_type(cstate.dtype), types.int64, types.float64,
+                               _record_type(samples.dtype), types.float64, types.float64, plan, plan, plan,
+                               _record_type(log.dtype))
+        fn = self._functions.get(sig)
+        if fn is None:
+            try:
+                address = _wrapper_address(self.step, sig)
+            except Exception as exc:  # noqa: BLE001 - whatever numba raises for the user's code, one line
+                raise DtclabInputError("controller.step", "does not compile for the controller interface: "
+                                       f"{type(exc).__name__}: {_first_line(exc)}") from None
+            fn = self._functions[sig] = StepFunction(self.step, sig, address)
+        return fn
