@@ -4,7 +4,7 @@ from .common.kernelcache import use_source_keyed_cache
 
 use_source_keyed_cache()  # before any kernel module is imported: the cache is keyed on the source
 
-from .control import BuiltinController, Controller, Measurement
+from .control import BuiltinController, CompiledController, Controller, Measurement
 from .common.errors import DtclabInputError, DtclabRunError
 from .model.machine import MachineParams, machine_preset, preset_names
 from .engine.openloop import OpenLoopResult, simulate_voltage
@@ -17,6 +17,7 @@ __version__ = "0.1.0"
 
 __all__ = [
     "BuiltinController",
+    "CompiledController",
     "Controller",
     "DtclabInputError",
     "DtclabRunError",
