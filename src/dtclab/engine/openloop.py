@@ -2,14 +2,24 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from ..common.errors import DtclabInputError
+from ..input.checks import array, complex_number, real
+from ..input.scenario import field_bounds
 from ..model.machine import MachineParams, resolve_machine, rpm_to_rad_s
 from ..model.propagation import propagate_sequence, stator_current, torque
+
+
+def _bound(key: str, which: str) -> float:
+    return float(field_bounds(key)[which])
+
+
+#: Largest voltage magnitude [V]: the active vector ``2/3·Vdc`` at the largest ``inverter.vdc``.
+U_MAX = 2.0 / 3.0 * _bound("inverter.vdc", "le")
+#: Largest initial flux magnitude [Wb]: the largest ``machine.psi_nom``.
+PSI_MAX = _bound("machine.psi_nom", "le")
 
 
 @dataclass(frozen=True)
@@ -53,49 +63,38 @@ def simulate_voltage(
     machine : str or MachineParams
         Preset name (``kaboli2008``, ``shyu2010-0.37kW``, ``shyu2010-4kW``) or parameters.
     u : array_like of complex
-        Stationary-frame stator voltages [V]; ``u[n]`` is held on ``[n·dt, (n+1)·dt)``.
+        Stationary-frame stator voltages [V], ``|u| <=`` :data:`U_MAX` (a list, tuple or array);
+        ``u[n]`` is held on ``[n·dt, (n+1)·dt)``.
     dt : float
-        Hold time of each voltage [s], > 0.
+        Hold time of each voltage [s], 0 < dt <= 1e4 (as ``operation.duration``).
     speed_rpm : float
-        Constant mechanical speed [rpm].
+        Constant mechanical speed [rpm], within ±1e5 (as ``operation.speed_rpm``).
     psi_s0, psi_r0 : complex
-        Initial stator and rotor flux [Wb].
+        Initial stator and rotor flux [Wb], ``|ψ| <=`` :data:`PSI_MAX`.
+
+    Numbers may be Python or numpy numbers; booleans are refused.
 
     Returns
     -------
     OpenLoopResult
         ``t, i_s, psi_s, psi_r, torque`` at the ``len(u) + 1`` interval edges.
+
+    Raises
+    ------
+    DtclabInputError
+        One line naming the argument and its allowed range.
     """
     params = resolve_machine(machine)
-    try:
-        u_arr = np.asarray(u, dtype=np.complex128)
-    except (TypeError, ValueError) as exc:
-        raise DtclabInputError("u", f"must be an array of complex voltages [V] ({exc})") from None
-    if u_arr.ndim != 1:
-        raise DtclabInputError("u", f"must be one-dimensional, got shape {u_arr.shape}")
-    if not np.all(np.isfinite(u_arr)):
-        raise DtclabInputError("u", "must contain only finite voltages [V]")
-    if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
-        raise DtclabInputError("dt", f"must be a finite hold time > 0 [s], got {dt!r}")
-    if not (isinstance(speed_rpm, (int, float)) and math.isfinite(speed_rpm)):
-        raise DtclabInputError("speed_rpm", f"must be a finite speed [rpm], got {speed_rpm!r}")
-    for key, val in (("psi_s0", psi_s0), ("psi_r0", psi_r0)):
-        if not cmath_isfinite(val):
-            raise DtclabInputError(key, f"must be a finite complex flux [Wb], got {val!r}")
+    u_arr = array("u", u, complex, U_MAX, "V")
+    dt = real("dt", dt, 0.0, _bound("operation.duration", "le"), lo_open=True, unit="s")
+    speed_rpm = real("speed_rpm", speed_rpm, _bound("operation.speed_rpm", "ge"), _bound("operation.speed_rpm", "le"),
+                     unit="rpm")
+    psi_s0 = complex_number("psi_s0", psi_s0, PSI_MAX, "Wb")
+    psi_r0 = complex_number("psi_r0", psi_r0, PSI_MAX, "Wb")
     m = params.model()
     omega_e = params.pp * rpm_to_rad_s(float(speed_rpm))
-    psi_s, psi_r = propagate_sequence(m, omega_e, u_arr, float(dt), complex(psi_s0), complex(psi_r0))
+    psi_s, psi_r = propagate_sequence(m, omega_e, u_arr, dt, psi_s0, psi_r0)
     i_s = stator_current(m, psi_s, psi_r)
     T = torque(m, psi_s, psi_r)
-    t = np.arange(u_arr.size + 1) * float(dt)
+    t = np.arange(u_arr.size + 1) * dt
     return OpenLoopResult(t=t, i_s=i_s, psi_s=psi_s, psi_r=psi_r, torque=T, machine=params)
-
-
-def cmath_isfinite(value: complex) -> bool:
-    """True when ``value`` is a number whose real and imaginary parts are finite."""
-    try:
-        c = complex(value)
-    except (TypeError, ValueError):
-        return False
-    return math.isfinite(c.real) and math.isfinite(c.imag)
-

@@ -14,10 +14,12 @@ import copy
 import json
 import math
 import tomllib
+import typing
 from importlib import resources
 from pathlib import Path
 from typing import Any, Literal, Optional
 
+import numpy as np
 import tomli_w
 from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, ValidationError, model_validator
 
@@ -237,7 +239,8 @@ def _check_cross(sc: Scenario) -> None:
     c, op = sc.control, sc.operation
     if sc.machine.preset not in preset_names():
         raise DtclabInputError("machine.preset", f"unknown preset {sc.machine.preset!r}; allowed: {', '.join(preset_names())}")
-    sc.nominal_machine()  # validates overrides (e.g. Lm² < Ls·Lr)
+    _check_leakage(sc.machine)
+    sc.nominal_machine()  # validates overrides
     for key, build in (("machine.scale", sc.plant_machine), ("control.model_scale", sc.controller_machine)):
         try:
             build()
@@ -288,6 +291,26 @@ def _check_cross(sc: Scenario) -> None:
             raise DtclabInputError("output.dt", f"gives {n:.3g} dense points; allowed: at most {MAX_DENSE_POINTS} (raise output.dt or output.start)")
 
 
+def _check_leakage(sec: MachineSection) -> None:
+    """``Lm² < Ls·Lr`` (positive leakage), reported on the inductance the scenario sets."""
+    base = machine_preset(sec.preset)
+    ind = {k: getattr(sec, k) if getattr(sec, k) is not None else getattr(base, k) for k in ("Ls", "Lr", "Lm")}
+    if ind["Lm"] ** 2 < ind["Ls"] * ind["Lr"]:
+        return
+    given = [k for k in ("Ls", "Lr", "Lm") if getattr(sec, k) is not None] or ["Lm"]
+    k = given[0]
+    if k == "Lm":
+        bound = f"Lm < sqrt(Ls·Lr) = {math.sqrt(ind['Ls'] * ind['Lr']):.6g} H"
+    else:
+        other = "Lr" if k == "Ls" else "Ls"
+        bound = f"{k} > Lm²/{other} = {ind['Lm'] ** 2 / ind[other]:.6g} H"
+    values = ", ".join(f"{n} = {ind[n]:g} H" for n in ("Ls", "Lr", "Lm"))
+    others = [n for n in ("Ls", "Lr", "Lm") if getattr(sec, n) is None]
+    source = f" ({' and '.join(others)} of the {sec.preset} preset)" if others else ""
+    raise DtclabInputError(f"machine.{k}", f"must keep Lm² < Ls·Lr (positive leakage); got {values}{source}; "
+                           f"allowed: {bound}")
+
+
 def _drop_none(d: Any) -> Any:
     if isinstance(d, dict):
         return {k: _drop_none(v) for k, v in d.items() if v is not None}
@@ -302,20 +325,82 @@ def default_scenario_dict() -> dict:
     return tomllib.loads(text)
 
 
+def read_toml(path: "str | Path", key: str, what: str) -> dict:
+    """A TOML file as a document (a UTF-8 byte-order mark is allowed); one-line errors naming
+    ``key`` for a missing file, a directory, a device, an unreadable or invalid file."""
+    path = Path(path)
+    if not path.exists():
+        raise DtclabInputError(key, f"file not found: {path}")
+    if path.is_dir():
+        raise DtclabInputError(key, f"{path} is a directory, not a {what} file")
+    if not path.is_file():
+        raise DtclabInputError(key, f"{path} is not a regular file (a device, a pipe or a socket): give a {what} file")
+    try:
+        text = path.read_text(encoding="utf-8-sig")
+    except UnicodeDecodeError:
+        raise DtclabInputError(key, f"{path} is not a UTF-8 text file") from None
+    except OSError as exc:
+        raise DtclabInputError(key, f"cannot read {path}: {exc.strerror or type(exc).__name__}") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise DtclabInputError(key, f"{path} is not valid TOML: {exc}") from None
+
+
 def _read(source: "str | Path | dict | None") -> dict:
     if source is None:
         return default_scenario_dict()
     if isinstance(source, dict):
         return copy.deepcopy(source)
-    path = Path(source)
-    if not path.is_file():
-        raise DtclabInputError("scenario", f"file not found: {path}")
-    try:
-        return tomllib.loads(path.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as exc:
-        raise DtclabInputError("scenario", f"{path} is not valid TOML: {exc}") from None
-    except UnicodeDecodeError:
-        raise DtclabInputError("scenario", f"{path} is not a UTF-8 text file") from None
+    if not isinstance(source, (str, Path)):
+        raise DtclabInputError("scenario", f"must be a TOML file path, a dict or None, got {type(source).__name__}")
+    return read_toml(source, "scenario", "scenario")
+
+
+def plain(value: Any) -> Any:
+    """A document with numpy scalars as Python numbers and tuples and arrays as lists (the schema
+    is strict about types: ``np.int64(2)`` is an integer here, ``(0.0, 4e-5)`` a list)."""
+    if isinstance(value, dict):
+        return {k: plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [plain(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return plain(value.tolist())
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
+def expand_dotted(doc: dict, where: str = "") -> dict:
+    """A document with quoted dotted keys (``"operation.duration" = 0.05``, at any level) written
+    out as the nested tables they name; a key given both ways is an error."""
+    out: dict = {}
+    for key, value in doc.items():
+        if isinstance(value, dict):
+            value = expand_dotted(value, f"{where}{key}.")
+        parts = key.split(".") if isinstance(key, str) else [key]
+        if any(p == "" for p in parts):
+            raise DtclabInputError(f"{where}{key}", "is not a scenario key: write dotted keys such as control.ts")
+        node = out
+        for i, part in enumerate(parts):
+            last = i == len(parts) - 1
+            here = f"{where}{'.'.join(str(p) for p in parts[: i + 1])}"
+            if last and not isinstance(value, dict):
+                if part in node:
+                    raise DtclabInputError(here, "is set twice (as a table entry and as a quoted dotted key); keep one")
+                node[part] = value
+            else:
+                child = node.setdefault(part, {})
+                if not isinstance(child, dict):
+                    raise DtclabInputError(here, "is set twice (as a value and as a table); keep one")
+                if last:
+                    for k, v in value.items():
+                        if k in child:
+                            raise DtclabInputError(f"{here}.{k}", "is set twice (as a table entry and as a quoted "
+                                                   "dotted key); keep one")
+                        child[k] = v
+                node = child
+    return out
 
 
 def parse_override(item: str) -> tuple[str, Any]:
@@ -388,6 +473,7 @@ def validate_document(data: Any) -> Scenario:
     """Validate a parsed document, translating pydantic's report into one named-key line."""
     if not isinstance(data, dict):
         raise DtclabInputError("scenario", f"must be a table of sections, got {type(data).__name__}")
+    data = expand_dotted(plain(data))
     try:
         return Scenario.model_validate(data)
     except ValidationError as exc:
@@ -404,6 +490,35 @@ def _field_info(loc: tuple) -> Any:
         ann = info.annotation
         model = ann if isinstance(ann, type) and issubclass(ann, BaseModel) else None
     return info
+
+
+def field_type(key: str) -> "type | None":
+    """The Python type of a dotted scenario key's values (``float`` for ``control.torque_band``,
+    ``int`` for ``control.delay``; the inner type of an optional one), None for an unknown key or a
+    table."""
+    info = _field_info(tuple(key.split(".")))
+    if info is None or info.annotation is None:
+        return None
+    ann = info.annotation
+    if typing.get_origin(ann) is typing.Union:  # Optional[X]
+        args = [a for a in typing.get_args(ann) if a is not type(None)]
+        ann = args[0] if len(args) == 1 else ann
+    if isinstance(ann, type) and issubclass(ann, BaseModel):
+        return None
+    return ann
+
+
+def field_bounds(key: str) -> dict:
+    """The bounds of a dotted scenario key: ``{"ge"/"gt": lo, "le"/"lt": hi, "unit": unit}``."""
+    info = _field_info(tuple(key.split(".")))
+    out = {}
+    for meta in getattr(info, "metadata", ()):
+        for attr in ("gt", "ge", "lt", "le"):
+            if getattr(meta, attr, None) is not None:
+                out[attr] = getattr(meta, attr)
+    extra = getattr(info, "json_schema_extra", None)
+    out["unit"] = extra.get("unit", "") if isinstance(extra, dict) else ""
+    return out
 
 
 def _allowed(info: Any) -> str:

@@ -27,7 +27,6 @@ import hashlib
 import itertools
 import json
 import math
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -35,7 +34,8 @@ from typing import Any
 import tomli_w
 
 from ..common.errors import DtclabInputError, one_line
-from .scenario import Scenario, _drop_none, dotted_get, validate_document, with_overrides
+from .scenario import (Scenario, _drop_none, dotted_get, expand_dotted, plain, read_toml, validate_document,
+                       with_overrides)
 
 #: Most points one sweep may hold.
 MAX_POINTS = 1_000_000
@@ -134,23 +134,19 @@ def load_sweep(source: "str | Path | dict") -> Sweep:
         One line naming the offending key: unknown keys, empty or non-list axes, invalid values.
     """
     if isinstance(source, dict):
-        doc = copy.deepcopy(source)
+        doc = plain(copy.deepcopy(source))
+    elif isinstance(source, (str, Path)):
+        doc = read_toml(source, "sweep", "sweep")
     else:
-        path = Path(source)
-        if not path.is_file():
-            raise DtclabInputError("sweep", f"file not found: {path}")
-        try:
-            doc = tomllib.loads(path.read_text(encoding="utf-8"))
-        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-            raise DtclabInputError("sweep", f"{path} is not valid TOML: {exc}") from None
+        raise DtclabInputError("sweep", f"must be a TOML file path or a dict, got {type(source).__name__}")
     for key in doc:
         if key not in _TOP_KEYS:
             raise DtclabInputError(str(key), f"unknown key; allowed here: {', '.join(_TOP_KEYS)}")
     base = doc.get("base", {})
     if not isinstance(base, dict):
         raise DtclabInputError("base", "must be a table (a scenario)")
-    base = with_overrides(base, {"output.dt": 0.0})  # sweeps store metrics only: no dense output
     try:
+        base = with_overrides(expand_dotted(base), {"output.dt": 0.0})  # sweeps store metrics only: no dense output
         base_sc = validate_document(base)
     except DtclabInputError as exc:
         raise DtclabInputError(f"base.{exc.key}", exc.message) from None
@@ -171,16 +167,36 @@ def load_sweep(source: "str | Path | dict") -> Sweep:
             sc = point_scenario(base_doc, ov).resolved()
         except DtclabInputError as exc:
             raise _rename(exc, where(i), i, ov) from None
-        key = _digest(ov)
-        if key in seen:
-            raise DtclabInputError(next(iter(where(i).values())).rstrip("."),
-                                   f"points {seen[key]} and {i} are the same run: remove the duplicate value")
-        seen[key] = i
         dump = sc.model_dump()
-        points.append(Point(i, ov, key, {k: ov[k] if k in ov else dotted_get(dump, k) for k in swept},
+        run = _digest(dump)  # the run itself: the base filled in, values normalised (100 == 100.0)
+        if run in seen:
+            raise _duplicate(seen[run], i, overrides, where, doc.get("axes") or {})
+        seen[run] = i
+        points.append(Point(i, ov, _digest(ov), {k: ov[k] if k in ov else dotted_get(dump, k) for k in swept},
                             sc.n_periods))
     source = {"axes": doc["axes"]} if "axes" in doc else {"points": doc["points"]}
     return Sweep(base=base_doc, points=tuple(points), swept_keys=swept, source=source)
+
+
+def _duplicate(first: int, second: int, overrides: list, where, axes: dict) -> DtclabInputError:
+    """The error for two points that are the same run once the base is filled in."""
+    a, b = overrides[first], overrides[second]
+    differ = [k for k in dict.fromkeys([*a, *b])
+              if (k in a) != (k in b) or json.dumps(a.get(k), sort_keys=True) != json.dumps(b.get(k), sort_keys=True)]
+    if set(where(second).values()) == {"axes."}:
+        if differ:
+            key = differ[0]
+            return DtclabInputError(f"axes.{key}", f"{a.get(key)!r} and {b.get(key)!r} are the same value (points "
+                                    f"{first} and {second} would be the same run): remove one")
+        dumps = {k: [json.dumps(v, sort_keys=True) for v in vals] for k, vals in axes.items()}
+        key = next((k for k, d in dumps.items() if len(set(d)) < len(d) and json.dumps(b[k], sort_keys=True) in d),
+                   next(iter(b)))
+        return DtclabInputError(f"axes.{key}", f"lists {b[key]!r} twice (points {first} and {second} would be the "
+                                "same run): remove one")
+    shown = "; ".join(f"{k}: {a[k]!r} vs {b[k]!r}" if k in a and k in b else
+                      f"{k} = {(a if k in a else b)[k]!r} in one, the base's value in the other" for k in differ)
+    return DtclabInputError(f"points[{second}]", f"is the same run as points[{first}] once the base is filled in "
+                            f"({shown or 'identical'}): remove one")
 
 
 def _holds_none(value: Any) -> bool:

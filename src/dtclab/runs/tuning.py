@@ -19,13 +19,15 @@ from __future__ import annotations
 
 import math
 import numbers
+import typing
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Callable, Optional
 
 from ..common.errors import DtclabInputError
 from ..engine.metrics import METRIC_KEYS
-from ..input.scenario import Scenario, dotted_get, load_scenario, validate_document, with_overrides
+from ..input.scenario import (Scenario, dotted_get, field_bounds, field_type, load_scenario, validate_document,
+                              with_overrides)
 from ..engine.simulation import simulate
 
 #: Brent iterations at most (one simulation each, after the two ends).
@@ -127,6 +129,26 @@ def _check_request(key: str, metric: str, target: float, bounds: tuple, rtol: fl
     return lo, hi
 
 
+def _check_continuous(key: str) -> None:
+    """A key with integer, boolean, text or list values cannot be tuned: say so, before any value
+    of the range is tried on it (``0.0`` for an integer key would only be "not a valid integer")."""
+    kind = field_type(key)
+    if kind is None or kind is float:
+        return  # real-valued, or unknown (the scenario's validation names an unknown key)
+    if kind is int:
+        b = field_bounds(key)
+        lo, hi = b.get("ge", b.get("gt")), b.get("le", b.get("lt"))
+        what = "integer values" + (f" ({lo} … {hi})" if lo is not None and hi is not None else "")
+    elif kind is bool:
+        what = "true or false"
+    elif typing.get_origin(kind) is typing.Literal:
+        what = "one of " + ", ".join(repr(a) for a in typing.get_args(kind))
+    else:
+        what = "lists or text"
+    raise DtclabInputError(key, f"takes {what}, not a continuous range of real values: tune searches a real-valued "
+                           "key such as control.torque_band (use a sweep for the others)")
+
+
 def tune(scenario: "Scenario | dict | str | None", key: str, bounds: "tuple[float, float]", metric: str, target: float,
          rtol: float = 0.01, progress: Optional[TuneProgress] = None) -> Tuning:
     """Find the value of ``key`` in ``bounds`` at which ``metric`` equals ``target``.
@@ -159,6 +181,7 @@ def tune(scenario: "Scenario | dict | str | None", key: str, bounds: "tuple[floa
     from scipy.optimize import brentq  # (not at import: scipy.optimize costs every dtclab process ~0.1 s)
 
     lo, hi = _check_request(key, metric, target, bounds, rtol)
+    _check_continuous(key)
     sc0 = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
     doc = sc0.model_dump()
     ends = [validate_document(with_overrides(doc, {key: v})) for v in (lo, hi)]  # named-key errors
