@@ -162,11 +162,28 @@ def _sweep_cli(tmp_path: Path) -> tuple[list, Path, Path]:
         sweep_file, out
 
 
+def _wait_for_the_lock(out: Path, within: float = 30.0) -> None:
+    import fcntl
+
+    deadline = time.time() + within
+    with open(out / ".lock", "a+") as f:
+        while True:
+            try:
+                fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                fcntl.flock(f, fcntl.LOCK_UN)
+                return
+            except OSError:
+                if time.time() > deadline:
+                    raise
+                time.sleep(0.02)
+
+
 def test_sigkill_mid_sweep_then_resume_loses_and_duplicates_nothing(tmp_path):
     cmd, sweep_file, out = _sweep_cli(tmp_path)
     proc = _start_and_wait_for_commits(cmd, out, 1, stderr=subprocess.DEVNULL, start_new_session=True)
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
+    _wait_for_the_lock(out)  # the killed workers (which share the lock's file) may take a moment to exit
     partial = _committed(out / "store.sqlite")
     assert 0 < partial < N_LONG, partial  # killed mid-run
     assert not (out / "results.parquet").exists()
@@ -213,7 +230,7 @@ def test_grid_size_is_checked_before_the_grid_is_built():
 
 @pytest.mark.parametrize("doc, key, fragment", [
     ({"base": BASE, "axes": {"machine.scale.Lm": [1.0], "machine.scale": [{}]}}, "axes.machine.scale", "overlaps"),
-    ({"base": BASE, "axes": {"operation.speed_rpm": [100.0, 100.0]}}, "axes", "same run"),
+    ({"base": BASE, "axes": {"operation.speed_rpm": [100.0, 100.0]}}, "axes.operation.speed_rpm", "same run"),
     ({"base": BASE, "axes": {"operation.speed_rpm.x": [1.0]}}, "axes.operation.speed_rpm.x", ""),
     ({"base": BASE, "axes": {"bad\nkey": [1]}}, "axes.bad\\nkey", "unknown key"),
 ])
@@ -307,7 +324,7 @@ def test_sigterm_stops_the_workers_and_keeps_finished_points(tmp_path):
     workers = _children(proc.pid)
     proc.send_signal(signal.SIGTERM)  # the main process only, not its group
     _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 130 and "interrupted" in err
+    assert proc.returncode == 143 and "interrupted" in err  # 128 + SIGTERM
     time.sleep(1.0)
     assert workers and not any(_alive(w) for w in workers)  # no orphans left computing
     stored = _committed(out / "store.sqlite")

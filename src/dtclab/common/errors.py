@@ -40,6 +40,31 @@ class DtclabRunError(RuntimeError):
         return (type(self), (self.message,))
 
 
+class Interrupted(KeyboardInterrupt):
+    """SIGINT or SIGTERM stopped a command (raised by the handlers of
+    :func:`dtclab.common.interrupts.stop_signals_raise`; a ``KeyboardInterrupt``, so every cleanup
+    that handles Ctrl-C handles it too).
+
+    Attributes
+    ----------
+    signum : int
+        The signal that arrived.
+    written : list of Path
+        Result directories that were already published whole when the signal took effect (a
+        signal that arrives while a result is being swapped into place waits until it is).
+    """
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signum)
+        self.signum = int(signum)
+        self.written: list = []
+
+    @property
+    def exit_code(self) -> int:
+        """The shell's convention: 128 + the signal number (130 for SIGINT, 143 for SIGTERM)."""
+        return 128 + self.signum
+
+
 def one_line(text: str) -> str:
     """Escape line breaks and other control characters so an error stays on one line."""
     text = str(text)

@@ -1,8 +1,22 @@
-"""Write a result directory whole or not at all.
+"""Result directories: written whole or not at all, replaced only where dtclab owns everything.
 
-Files are written into a fresh sibling directory; only when everything is written is it renamed
-onto the target (an existing target is moved aside first and removed afterwards). A crash or an
-error mid-way leaves the previous contents — or nothing — never a half-written directory.
+A result directory is built in a hidden sibling ``.NAME.<pid>-<hex>.partial`` (created *before*
+any computing, which is also the check that ``--out`` is writable) and renamed onto the target
+only when everything is written; an existing target is moved aside first and removed afterwards,
+with SIGINT and SIGTERM held back for those three steps. A crash, an error or an interrupt leaves
+the previous contents — or nothing — never a half-written directory. (Staging directories of a
+process that was killed outright are removed by the next command writing the same target.)
+
+Ownership: every result directory holds a marker ``.dtclab``, a JSON manifest
+``{"kind": "run", "files": [...]}`` of the command that wrote it and every file it wrote. A
+target is replaced only
+
+* by the same kind of command (``run``, ``tune``, ``reproduce``; a ``sweep`` directory is never
+  replaced: sweeps resume in place),
+* when it holds nothing beyond its manifest (a file added by hand is named, and nothing is
+  touched),
+* when it is not, and does not contain, the current directory (the shell would be left in a
+  deleted directory), and is not inside another result directory.
 """
 
 from __future__ import annotations
@@ -14,38 +28,302 @@ import os
 import secrets
 import shutil
 from pathlib import Path
-from typing import Any, Callable, Iterator
+from typing import Any, Callable, Iterable, Iterator, Optional
 
 from .errors import DtclabInputError
+from .interrupts import deferred_interrupts
 
-
-#: Every result directory dtclab writes carries this marker; only such directories are replaced.
+#: Every result directory dtclab writes carries this marker (its manifest).
 MARKER = ".dtclab"
+#: The commands that write result directories (a marker's ``kind``).
+KINDS = ("run", "tune", "reproduce", "sweep")
+#: The files that make a directory a sweep's (it is never replaced by another command).
+SWEEP_FILES = ("store.sqlite", ".lock")
 
 
-def check_replaceable(target: Path, key: str = "--out") -> None:
-    """Refuse to overwrite anything dtclab did not write: a file, or a non-empty directory
-    without the marker (a typo in ``--out`` must never delete someone's work)."""
-    if target.exists() and not target.is_dir():
-        raise DtclabInputError(key, f"{target} is a file, not a directory")
-    check_parents(target, key)
-    if target.is_dir() and any(target.iterdir()) and not (target / MARKER).is_file():
-        raise DtclabInputError(key, f"{target} exists and was not written by dtclab (no {MARKER} marker); "
-                               "choose another directory or remove it")
+def os_reason(exc: OSError) -> str:
+    """The operating system's reason for a failed file operation, e.g. ``Permission denied``."""
+    return exc.strerror or type(exc).__name__
+
+
+def read_marker(directory: Path) -> Optional[dict]:
+    """The manifest of ``directory`` (None where it has no marker; ``{}`` where it is unreadable)."""
+    path = directory / MARKER
+    if not path.is_file():
+        return None
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return {}
+    return data if isinstance(data, dict) else {}
+
+
+def kind_of(directory: Path, store: bool = True) -> Optional[str]:
+    """The command that wrote ``directory``: its marker's kind (``?`` for a damaged marker); or,
+    with ``store``, ``sweep`` where a sweep's store or lock is (a sweep that just started holds
+    its lock before its marker); None for a directory dtclab did not write."""
+    marker = read_marker(directory)
+    if marker is not None:
+        kind = marker.get("kind")
+        return kind if isinstance(kind, str) else "?"
+    if store and any((directory / name).exists() for name in SWEEP_FILES):
+        return "sweep"
+    return None
+
+
+def _cwd() -> Optional[Path]:
+    try:
+        return Path.cwd().resolve()
+    except OSError:  # the current directory was deleted
+        return None
 
 
 def check_parents(target: Path, key: str = "--out") -> None:
-    """The nearest existing parent of ``target`` must be a directory (not a file)."""
+    """The nearest existing parent of ``target`` must be a directory (not a file), and no parent
+    may be a dtclab result directory (results are never nested in one another)."""
+    found_existing = False
     for parent in target.parents:
-        if parent.exists():
-            if not parent.is_dir():
-                raise DtclabInputError(key, f"{parent} is a file: {target} cannot be created inside it")
-            return
+        if not parent.exists():
+            continue
+        if not found_existing and not parent.is_dir():
+            raise DtclabInputError(key, f"{parent} is a file: {target} cannot be created inside it")
+        found_existing = True
+        kind = kind_of(parent, store=False) if parent.is_dir() else None
+        if kind in KINDS:
+            raise DtclabInputError(key, f"{target} is inside {parent}, a `dtclab {kind}` result directory; "
+                                   "choose a directory outside it")
+
+
+def foreign_entries(directory: Path, manifest: dict) -> list[str]:
+    """Paths under ``directory`` (relative, ``/`` separated, directories with a trailing ``/``)
+    that its manifest does not list: what dtclab did not write there."""
+    files = manifest.get("files")
+    files = set(files) if isinstance(files, list) else set()
+    folders = {str(Path(f).parent) + "/" for f in files if "/" in f}
+    foreign = []
+    for root, dirs, names in os.walk(directory):
+        rel = Path(root).relative_to(directory)
+        for d in sorted(dirs):
+            path = (rel / d).as_posix() + "/"
+            if path not in folders or (Path(root) / d).is_symlink():
+                foreign.append(path)
+        dirs[:] = [d for d in dirs if (rel / d).as_posix() + "/" in folders and not (Path(root) / d).is_symlink()]
+        for n in sorted(names):
+            path = (rel / n).as_posix()
+            if path != MARKER and path not in files:
+                foreign.append(path)
+    return foreign
+
+
+def check_replaceable(target: Path, kind: str, key: str = "--out") -> None:
+    """Refuse to replace anything dtclab did not write for this kind of command.
+
+    Raises
+    ------
+    DtclabInputError
+        ``target`` is a file; is (or contains) the current directory; is inside a result
+        directory; is a sweep's directory; was written by another kind of command; holds a file or
+        folder its manifest does not list; or is a non-empty directory without a marker.
+    """
+    target = Path(target).absolute()
+    if target.is_symlink():
+        raise DtclabInputError(key, f"{target} is a symbolic link: give the directory it points to, or another one")
+    if target.exists() and not target.is_dir():
+        raise DtclabInputError(key, f"{target} is a file, not a directory")
+    check_parents(target, key)
+    cwd = _cwd()
+    if cwd is not None and target.exists() and (cwd == target.resolve() or target.resolve() in cwd.parents):
+        raise DtclabInputError(key, f"{target} is the current directory or contains it: dtclab replaces a result "
+                               "directory whole, which would leave your shell in a deleted directory; run the "
+                               "command from outside it")
+    if not target.is_dir() or not any(target.iterdir()):
+        return
+    found = kind_of(target)
+    if found is None:
+        raise DtclabInputError(key, f"{target} exists and was not written by dtclab (no {MARKER} marker); "
+                               "choose another directory or remove it")
+    if found not in KINDS:
+        raise DtclabInputError(key, f"{target} has a damaged {MARKER} marker, or one of an older dtclab: remove the "
+                               "directory or choose another one")
+    if found == "sweep" and kind != "sweep":
+        raise DtclabInputError(key, f"{target} is a sweep's directory (store.sqlite): `dtclab {kind}` never replaces "
+                               "it; choose another directory")
+    if found != kind:
+        raise DtclabInputError(key, f"{target} was written by `dtclab {found}`, not `dtclab {kind}`: choose another "
+                               "directory (or remove it)")
+    manifest = read_marker(target) or {}
+    if not isinstance(manifest.get("files"), list):
+        raise DtclabInputError(key, f"{target} has no list of the files dtclab wrote there in its {MARKER} (an "
+                               "older dtclab wrote it, or it was edited); remove the directory or choose another one")
+    foreign = foreign_entries(target, manifest)
+    if foreign:
+        more = f" and {len(foreign) - 3} more" if len(foreign) > 3 else ""
+        raise DtclabInputError(key, f"{target} holds {', '.join(foreign[:3])}{more}, which dtclab did not write: "
+                               "move it away or choose another directory; nothing was changed")
+
+
+def write_manifest(directory: Path, kind: str, files: Optional[Iterable[str]] = None) -> None:
+    """Write the marker: ``kind`` and the files under ``directory`` (all of them, by default)."""
+    if files is None:
+        files = [(Path(root) / n).relative_to(directory).as_posix()
+                 for root, _, names in os.walk(directory) for n in names]
+    data = {"kind": kind, "files": sorted(f for f in set(files) if f != MARKER)}
+    _write_replacing(directory / MARKER, json.dumps(data, indent=1) + "\n")
 
 
 def mark(directory: Path, kind: str) -> None:
-    """Write the marker that identifies ``directory`` as a dtclab result of ``kind``."""
-    (directory / MARKER).write_text(json.dumps({"kind": kind}) + "\n", encoding="utf-8")
+    """Mark ``directory`` as a result of ``kind`` whose files are all there now."""
+    write_manifest(directory, kind)
+
+
+def add_to_manifest(directory: Path, name: str) -> None:
+    """Record that dtclab wrote ``directory/name`` (e.g. a report) in its manifest, if it has one."""
+    manifest = read_marker(directory)
+    if manifest and isinstance(manifest.get("files"), list) and isinstance(manifest.get("kind"), str):
+        write_manifest(directory, manifest["kind"], [*manifest["files"], name])
+
+
+def _write_replacing(path: Path, text: str) -> None:
+    with atomic_file(path) as tmp:
+        tmp.write_text(text, encoding="utf-8")
+
+
+def _stage_name(target: Path, tag: str) -> Path:
+    return target.with_name(f".{target.name}.{os.getpid()}-{secrets.token_hex(6)}.{tag}")
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def remove_stale_stages(target: Path) -> None:
+    """Remove the staging siblings of ``target`` left by dtclab processes that no longer exist
+    (killed outright, e.g. by SIGKILL, while computing or swapping)."""
+    parent = target.parent
+    if not parent.is_dir():
+        return
+    prefix = f".{target.name}."
+    for sib in parent.iterdir():
+        name = sib.name
+        if not name.startswith(prefix) or not name.endswith((".partial", ".old")):
+            continue
+        pid = name[len(prefix):].split("-", 1)[0]
+        if pid.isdigit() and int(pid) != os.getpid() and not _alive(int(pid)):
+            if sib.is_dir() and not sib.is_symlink():
+                shutil.rmtree(sib, ignore_errors=True)
+            else:
+                sib.unlink(missing_ok=True)
+
+
+def make_parents(directory: Path, key: str = "--out") -> list[Path]:
+    """Create ``directory`` and its missing parents; returns those created (deepest last).
+
+    Raises
+    ------
+    DtclabInputError
+        A directory cannot be created: names ``key`` and the operating system's reason.
+    """
+    missing = [p for p in [directory, *directory.parents] if not p.exists()][::-1]
+    made = []
+    for p in missing:
+        try:
+            p.mkdir()
+        except FileExistsError:
+            continue
+        except OSError as exc:
+            remove_empty(made)
+            raise DtclabInputError(key, f"cannot create {p}: {os_reason(exc)}") from None
+        made.append(p)
+    return made
+
+
+def remove_empty(directories: list[Path]) -> None:
+    """Remove the given directories (deepest first) where they are still empty."""
+    for p in reversed(directories):
+        try:
+            p.rmdir()
+        except OSError:
+            pass
+
+
+def new_stage(target: Path, key: str = "--out") -> tuple[Path, list[Path]]:
+    """Create the hidden staging sibling of ``target`` (and any missing parent): the proof that
+    the result can be written, before anything is computed. Returns (stage, parents created)."""
+    made = make_parents(target.parent, key)
+    remove_stale_stages(target)
+    while True:
+        stage = _stage_name(target, "partial")
+        try:
+            os.mkdir(stage)
+            return stage, made
+        except FileExistsError:
+            continue
+        except OSError as exc:
+            remove_empty(made)
+            raise DtclabInputError(key, f"cannot write in {target.parent}: {os_reason(exc)}") from None
+
+
+def publish(pairs: "list[tuple[Path, Path]]", kind: str, key: str = "--out") -> None:
+    """Move each staged directory onto its target: ``[(stage, target), …]``, every target checked
+    again first (nothing foreign may have arrived while computing), all swaps with SIGINT and
+    SIGTERM held back (they take effect once every target holds its new result)."""
+    for _, target in pairs:
+        check_replaceable(target, kind, key)
+    with deferred_interrupts(written=[t for _, t in pairs]):
+        olds = []
+        for stage, target in pairs:
+            if target.exists():
+                old = _stage_name(target, "old")
+                target.rename(old)
+                olds.append(old)
+            stage.rename(target)
+        for old in olds:
+            shutil.rmtree(old, ignore_errors=True)
+
+
+@contextlib.contextmanager
+def atomic_directory(target: "str | Path", kind: str = "run", key: str = "--out") -> Iterator[Path]:
+    """Yield a staging directory that replaces ``target`` when the block succeeds; enter it
+    *before* computing (it checks ``target`` and creates the staging directory).
+
+    Raises
+    ------
+    DtclabInputError
+        ``target`` may not be replaced (:func:`check_replaceable`) or cannot be written.
+    """
+    target = Path(target).absolute()
+    if kind not in KINDS:
+        raise ValueError(f"unknown result kind {kind!r}")
+    check_replaceable(target, kind, key)
+    stage, made = new_stage(target, key)
+    try:
+        yield stage
+        write_manifest(stage, kind)
+        publish([(stage, target)], kind, key)
+    except BaseException:
+        shutil.rmtree(stage, ignore_errors=True)
+        remove_empty(made)
+        raise
+
+
+@contextlib.contextmanager
+def staging_root(parent: "str | Path", key: str = "--out") -> Iterator[Path]:
+    """A hidden staging directory inside ``parent`` (created with its missing parents), removed
+    when the block ends; results are built inside it and :func:`publish`-ed from it."""
+    parent = Path(parent).absolute()
+    root, made = new_stage(parent / ".stage", key)
+    try:
+        yield root
+    finally:
+        shutil.rmtree(root, ignore_errors=True)
+        if not root.exists():
+            remove_empty(made)
 
 
 def _fresh_sibling(target: Path, create: Callable[[Path], None]) -> Path:
@@ -53,7 +331,7 @@ def _fresh_sibling(target: Path, create: Callable[[Path], None]) -> Path:
     ``FileExistsError`` on a taken name) with the permissions the umask gives any new file or
     directory (``tempfile``'s would be private, 0600 / 0700, and the result would keep them)."""
     while True:
-        path = target.with_name(f".{target.name}.{secrets.token_hex(6)}.partial")
+        path = _stage_name(target, "partial")
         try:
             create(path)
             return path
@@ -62,39 +340,10 @@ def _fresh_sibling(target: Path, create: Callable[[Path], None]) -> Path:
 
 
 @contextlib.contextmanager
-def atomic_directory(target: "str | Path", kind: str = "result") -> Iterator[Path]:
-    """Yield a staging directory that replaces ``target`` when the block succeeds.
-
-    Raises
-    ------
-    DtclabInputError
-        ``target`` is a file, or a non-empty directory that dtclab did not write.
-    """
-    target = Path(target).resolve()
-    check_replaceable(target)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    stage = _fresh_sibling(target, os.mkdir)
-    try:
-        yield stage
-        mark(stage, kind)
-    except BaseException:
-        shutil.rmtree(stage, ignore_errors=True)
-        raise
-    old = None
-    if target.exists():
-        old = target.with_name(f".{target.name}.old-{os.getpid()}")
-        if old.exists():
-            shutil.rmtree(old)
-        target.rename(old)
-    stage.rename(target)
-    if old is not None:
-        shutil.rmtree(old, ignore_errors=True)
-
-
-@contextlib.contextmanager
 def atomic_file(target: "str | Path") -> Iterator[Path]:
     """Yield a temporary path next to ``target`` that replaces it when the block succeeds (and is
-    removed when it fails): readers see the old file or the whole new one, never a part."""
+    removed when it fails): readers see the old file or the whole new one, never a part. The
+    temporary file is created first, so an unwritable directory fails before the work."""
     tmp = _fresh_sibling(Path(target), lambda p: os.close(os.open(p, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)))
     try:
         yield tmp

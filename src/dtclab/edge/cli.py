@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
+import contextlib
 import signal
 import sys
 from pathlib import Path
-from typing import List, Optional, Tuple
+from typing import Callable, Iterator, List, Optional, Tuple
 
 import typer
 from rich.console import Console
@@ -21,19 +22,23 @@ from rich.progress import (
     TimeRemainingColumn,
 )
 
-from ..common.errors import DtclabInputError, DtclabRunError
+from ..common.errors import DtclabInputError, DtclabRunError, Interrupted
+from ..common.interrupts import stop_signals_raise
 
 try:  # typer >= 0.25 vendors click
     from typer._click.exceptions import NoArgsIsHelpError, UsageError
 except ImportError:  # pragma: no cover - older typer on click
     from click.exceptions import NoArgsIsHelpError, UsageError
-from ..common.outdir import check_replaceable
 from ..input.scenario import load_scenario, parse_override
 
 app = typer.Typer(add_completion=False, no_args_is_help=True,
                   help="Simulate, compare and tune direct torque control of induction-motor drives.")
 _err = Console(stderr=True, markup=False)  # no markup: paths and keys may hold brackets
 _out = Console(markup=False)
+
+#: Exit codes: 0 done, 1 a run that could not finish, 2 bad input (or usage), 128 + signal when
+#: interrupted (130 SIGINT, 143 SIGTERM).
+EXIT_RUN_ERROR, EXIT_INPUT_ERROR = 1, 2
 
 
 @app.callback()
@@ -56,37 +61,91 @@ def progress_bar() -> Progress:
                     disable=not _err.is_terminal)  # (no bar in logs and pipes, where it cannot redraw)
 
 
+class Steps:
+    """One task of a progress bar: the periods (or runs, or points) done, then — the bar at its
+    end — what is still going on (the metrics, each file written)."""
+
+    def __init__(self, bar: Progress, label: str, total: "int | None", after: str) -> None:
+        self.bar, self.label, self.after = bar, label, after
+        self.task = bar.add_task(label, total=total)
+
+    def progress(self, done: int, total: int) -> None:
+        """Progress callback (done, total); at the end the bar says what follows."""
+        self.bar.update(self.task, completed=done, total=total,
+                        description=f"{self.label}: {self.after}" if done >= total else self.label)
+
+    def phase(self, what: str) -> None:
+        """Say what is being done now."""
+        self.bar.update(self.task, description=f"{self.label}: {what}")
+
+
 def fail(exc: "DtclabInputError | DtclabRunError") -> None:
     """Print the one-line error and exit: code 2 for bad input, 1 for a run that could not finish."""
     _err.print(Text.assemble(("error: ", "bold red"), str(exc)), soft_wrap=True)
-    raise typer.Exit(code=2 if isinstance(exc, DtclabInputError) else 1)
+    raise typer.Exit(code=EXIT_INPUT_ERROR if isinstance(exc, DtclabInputError) else EXIT_RUN_ERROR)
+
+
+def _nothing_written(exc: Interrupted) -> str:
+    if exc.written:
+        return f"interrupted after {', '.join(f'{p}/' for p in exc.written)} had been written whole"
+    return "interrupted: nothing written"
+
+
+@contextlib.contextmanager
+def guarded(interrupted: Callable[[Interrupted], str] = _nothing_written) -> Iterator[None]:
+    """Run a command's body: bad input is one line and exit 2, a run that cannot finish (or a
+    file that cannot be written) one line and exit 1; SIGINT and SIGTERM unwind the body (every
+    staging directory is removed), print ``interrupted(exc)`` and exit 130 or 143."""
+    with stop_signals_raise():
+        try:
+            yield
+        except (DtclabInputError, DtclabRunError) as exc:
+            fail(exc)
+        except Interrupted as exc:
+            _err.print(interrupted(exc), soft_wrap=True)
+            raise typer.Exit(code=exc.exit_code) from None
+        except KeyboardInterrupt:  # a SIGINT delivered before the handlers were in place
+            _err.print(interrupted(Interrupted(signal.SIGINT)), soft_wrap=True)
+            raise typer.Exit(code=128 + signal.SIGINT) from None
+        except OSError as exc:  # e.g. a disk that fills up while the files are written
+            where = f"{exc.filename}: " if exc.filename else ""
+            fail(DtclabRunError(f"cannot write the result: {where}{exc.strerror or exc}"))
+
+
+def _print_warnings(metrics: dict) -> None:
+    for text in metrics.get("warnings") or ():
+        _err.print(Text.assemble(("warning: ", "bold yellow"), text), soft_wrap=True)
+
+
+def _summary_line(m: dict) -> str:
+    if m["ripple_factor"] is None:
+        return f"mean torque {m['torque_mean']:.3f} N·m"
+    return (f"ripple factor {m['ripple_factor'] * 100:.1f} %  |  mean torque {m['torque_mean']:.3f} N·m  |  "
+            f"rms torque error {m['torque_rms_error']:.4f} N·m  |  switching {m['switching_frequency_hz']:.0f} Hz")
+
+
+_FORMAT_HELP = "Waveform file: npz (numpy) or mat (MATLAB, scipy.io.savemat)."
 
 
 @app.command()
 def run(
     scenario: Optional[Path] = typer.Argument(None, help="Scenario TOML file (default: the embedded Kaboli 2008 scenario)."),
     set_: List[str] = typer.Option([], "--set", help="Override a scenario key, e.g. --set control.kind=predictive."),
-    out: Path = typer.Option(Path("out/run"), "--out", help="Result directory."),
+    out: Path = typer.Option(Path("out/run"), "--out", help="Result directory (replaced only if dtclab run wrote it)."),
+    fmt: str = typer.Option("npz", "--format", help=_FORMAT_HELP),
 ) -> None:
-    """Simulate one scenario; write metrics.json, scenario.toml, waveforms.npz and torque.png."""
-    from .runner import run_to_directory
+    """Simulate one scenario; write metrics.json, scenario.toml, waveforms.npz (or .mat) and torque.png."""
+    from .runner import run_files, run_to_directory
 
-    try:
+    with guarded():
         overrides = dict(parse_override(item) for item in set_)
         sc = load_scenario(scenario, overrides).resolved()
-        check_replaceable(out.resolve())
         with progress_bar() as bar:
-            task = bar.add_task(f"{sc.control.kind} @ {sc.operation.speed_rpm:g} rpm", total=sc.n_periods)
-            result = run_to_directory(sc, out, progress=lambda done, total: bar.update(task, completed=done))
-    except DtclabInputError as exc:
-        fail(exc)
-    m = result.metrics
-    _out.print(f"wrote {out}/ (metrics.json, scenario.toml, waveforms.npz, torque.png)")
-    _out.print(
-        f"ripple factor {m['ripple_factor'] * 100:.1f} %  |  mean torque {m['torque_mean']:.3f} N·m  |  "
-        f"rms torque error {m['torque_rms_error']:.4f} N·m  |  switching {m['switching_frequency_hz']:.0f} Hz"
-        if m["ripple_factor"] is not None else f"mean torque {m['torque_mean']:.3f} N·m", highlight=False,
-        soft_wrap=True)
+            steps = Steps(bar, f"{sc.control.kind} @ {sc.operation.speed_rpm:g} rpm", sc.n_periods, "computing metrics")
+            result = run_to_directory(sc, out, progress=steps.progress, fmt=fmt, phase=steps.phase)
+    _print_warnings(result.metrics)
+    _out.print(f"wrote {out}/ ({', '.join(run_files(fmt))})", soft_wrap=True)
+    _out.print(_summary_line(result.metrics), highlight=False, soft_wrap=True)
 
 
 @app.command()
@@ -97,35 +156,45 @@ def tune(
     target: str = typer.Option(..., "--target", help="METRIC=VALUE, e.g. switching_frequency_hz=1000."),
     rtol: float = typer.Option(0.01, "--rtol", help="Stop within this relative distance of the target."),
     set_: List[str] = typer.Option([], "--set", help="Override a scenario key, e.g. --set control.kind=predictive."),
-    out: Path = typer.Option(Path("out/tune"), "--out", help="Result directory."),
+    out: Path = typer.Option(Path("out/tune"), "--out", help="Result directory (replaced only if dtclab tune wrote it)."),
+    fmt: str = typer.Option("npz", "--format", help=_FORMAT_HELP),
 ) -> None:
     """Find the value of one key at which a metric reaches a target (e.g. the band for a switching frequency)."""
-    from .runner import tuning_to_directory
+    from .runner import run_files, tuning_to_directory
     from ..runs.tuning import tune as search
 
-    try:
+    with guarded():
         overrides = dict(parse_override(item) for item in set_)
         metric, value = parse_override(target) if "=" in target else (target, None)
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise DtclabInputError("--target", f"expected METRIC=NUMBER, e.g. switching_frequency_hz=1000, got {target!r}")
         sc = load_scenario(scenario, overrides)
-        check_replaceable(out.resolve())
         with progress_bar() as bar:  # its line appears with the first run: input errors come before it
             task = bar.add_task("tuning", total=None, visible=False)
+            final: dict = {}
 
             def progress(n: int, v: float, m: float) -> None:
                 bar.update(task, completed=n, visible=True, description=f"{vary} = {v:.6g} → {metric} = {m:.6g}")
 
-            found = search(sc, vary, range_, metric, float(value), rtol=rtol, progress=progress)
-            bar.update(task, description="final run", completed=0, total=found.scenario.n_periods)
-            tuning_to_directory(found, out, progress=lambda done, total: bar.update(task, completed=done))
-    except DtclabInputError as exc:
-        fail(exc)
+            def searched():
+                return search(sc, vary, range_, metric, float(value), rtol=rtol, progress=progress)
+
+            def final_run(done: int, total: int) -> None:
+                if "steps" not in final:
+                    bar.update(task, visible=False)
+                    final["steps"] = Steps(bar, "final run", total, "computing metrics")
+                final["steps"].progress(done, total)
+
+            def phase(what: str) -> None:
+                if "steps" in final:
+                    final["steps"].phase(what)
+
+            found, result = tuning_to_directory(searched, out, progress=final_run, fmt=fmt, phase=phase)
+    _print_warnings(result.metrics)
     runs = len(found.evaluations)
     _out.print(f"{vary} = {found.value:.6g} gives {metric} = {found.achieved:.6g} (target {found.target:g}; "
                f"{found.verdict}) after {runs} run{'s' if runs > 1 else ''}", highlight=False, soft_wrap=True)
-    _out.print(f"wrote {out}/ (tune.json, tune.png, and the tuned run: metrics.json, scenario.toml, waveforms.npz, "
-               "torque.png)", soft_wrap=True)
+    _out.print(f"wrote {out}/ (tune.json, tune.png, and the tuned run: {', '.join(run_files(fmt))})", soft_wrap=True)
 
 
 @app.command()
@@ -133,25 +202,33 @@ def reproduce(
     study: Optional[str] = typer.Argument(None, help="Study to run: kaboli2008 or shyu2010 (default: all)."),
     out: Path = typer.Option(Path("out"), "--out", help="Parent directory; each study writes OUT/<study>/."),
 ) -> None:
-    """Reproduce a paper's study: results.json, table.md and figures in OUT/<study>/."""
+    """Reproduce a paper's study: results.json, table.md and figures in OUT/<study>/ (all studies, or none)."""
     from ..studies import STUDIES
+    from ..studies.common import reproduce as run_studies
 
     names = list(STUDIES) if study is None else [study]
-    try:
+    with guarded():
         for name in names:
             if name not in STUDIES:
                 raise DtclabInputError("study", f"unknown study {name!r}; allowed: {', '.join(STUDIES)}")
         with progress_bar() as bar:
-            for name in names:
-                mod = STUDIES[name]
-                task = bar.add_task(name, total=mod.n_runs())
-                mod.run(out, progress=lambda done, total, task=task: bar.update(task, completed=done))
-    except DtclabInputError as exc:
-        fail(exc)
+            steps = {name: Steps(bar, name, STUDIES[name].n_runs(), "tables and figures") for name in names}
+            run_studies({name: STUDIES[name] for name in names}, out,
+                        progress=lambda name, done, total: steps[name].progress(done, total))
     for name in names:
         text = (out / name / "table.md").read_text(encoding="utf-8")
-        _out.print(first_table(text, title=text.splitlines()[0].lstrip("# ")))
-        _out.print(f"wrote {out / name}/ — details in {out / name / 'table.md'}\n")
+        header, rows = first_table(text)
+        print_table(text.splitlines()[0].lstrip("# "), header, rows)
+        _out.print(f"wrote {out / name}/ — details in {out / name / 'table.md'}\n", soft_wrap=True)
+
+
+def _sweep_interrupted(state: dict, out: Path) -> Callable[[Interrupted], str]:
+    def say(exc: Interrupted) -> str:
+        if "total" in state:
+            return (f"interrupted: {state['done']} of {state['total']} points stored in {out}; run the same command "
+                    "again to compute the rest")
+        return "interrupted before computing began: nothing written; run the same command again"
+    return say
 
 
 @app.command()
@@ -166,51 +243,28 @@ def sweep(
     from ..runs.sweep import run_sweep
     from ..input.sweepspec import load_sweep
 
-    bar = progress_bar()
-    state = {"done": 0, "total": 0}
+    state: dict = {}
+    with guarded(_sweep_interrupted(state, out)), progress_bar() as bar:
+        def start(done: int, total: int) -> None:
+            state.update(done=done, total=total, steps=Steps(bar, "sweep", total, f"writing {out}/results.parquet"))
+            state["steps"].progress(done, total)
 
-    def start(done: int, total: int) -> None:
-        state.update(done=done, total=total)
-        bar.start()
-        state["task"] = bar.add_task("sweep", total=total, completed=done)
+        def progress(done: int, total: int) -> None:
+            state["done"] = done
+            state["steps"].progress(done, total)
 
-    def progress(done: int, total: int) -> None:
-        state["done"] = done
-        bar.update(state["task"], completed=done)
-
-    def terminate(signum, frame):  # SIGTERM: unwind like Ctrl-C, so finished points are committed
-        raise KeyboardInterrupt
-
-    previous = signal.signal(signal.SIGTERM, terminate)
-    try:
         spec = load_sweep(sweep_file)
         path = run_sweep(spec, out, workers=workers, scheduler=scheduler, start=start, progress=progress)
-    except (DtclabInputError, DtclabRunError) as exc:
-        bar.stop()
-        fail(exc)
-    except KeyboardInterrupt:
-        bar.stop()
-        if "task" in state:
-            _err.print(f"interrupted: {state['done']} of {state['total']} points are stored in {out}; run the "
-                       "same command again to compute the rest", soft_wrap=True)
-        else:
-            _err.print("interrupted before computing began; run the same command again", soft_wrap=True)
-        raise typer.Exit(code=130) from None
-    finally:
-        bar.stop()
-        signal.signal(signal.SIGTERM, previous)
     _out.print(f"wrote {path} ({len(spec.points)} points; swept: {', '.join(spec.swept_keys)})", soft_wrap=True)
 
 
 @app.command()
-def report(directory: Path = typer.Argument(..., help="A run, reproduce or sweep result directory.")) -> None:
+def report(directory: Path = typer.Argument(..., help="A run, tune, reproduce or sweep result directory.")) -> None:
     """Write DIRECTORY/report.html: one self-contained page with figures, tables and scenarios."""
     from .report import write_report
 
-    try:
+    with guarded():
         path = write_report(directory)
-    except DtclabInputError as exc:
-        fail(exc)
     _out.print(f"wrote {path}", soft_wrap=True)
 
 
@@ -219,44 +273,82 @@ def presets() -> None:
     """List the machine presets: their parameters and where the numbers come from."""
     from ..model.machine import machine_preset, preset_names, preset_source
 
-    table = Table(title="machine presets (machine.preset)", title_style="bold")
-    table.add_column("preset", no_wrap=True)
-    for head in ("Rs [Ω]", "Rr [Ω]", "Ls [H]", "Lr [H]", "Lm [H]", "pp", "ψ_nom [Wb]", "T_nom [N·m]"):
-        table.add_column(head, no_wrap=True)
-    for name in preset_names():
-        m = machine_preset(name)
-        table.add_row(name, *(f"{v:.4g}" for v in (m.Rs, m.Rr, m.Ls, m.Lr, m.Lm, m.pp, m.psi_nom, m.T_nom)))
-    _out.print(table)
-    for name in preset_names():
-        _out.print(Text.assemble((name, "bold"), f": {preset_source(name)}"), soft_wrap=True)
+    names = preset_names()
+    machines = [machine_preset(name) for name in names]
+    params = (("Rs", "Ω"), ("Rr", "Ω"), ("Ls", "H"), ("Lr", "H"), ("Lm", "H"), ("pp", ""), ("psi_nom", "Wb"),
+              ("T_nom", "N·m"), ("J", "kg·m²"), ("B", "N·m·s/rad"))
+    rows = [[f"{p} [{u}]" if u else p, *(f"{getattr(m, p):g}" for m in machines)] for p, u in params]
+    print_table("machine presets (machine.preset)", ["parameter", *names], rows)
+    for name in names:
+        _out.print(Text.assemble((name, "bold"), f": {preset_source(name)}"), soft_wrap=not _out.is_terminal)
 
 
-def first_table(markdown: str, title: str = "") -> Table:
-    """The first Markdown table of a text as a rich table (for the terminal)."""
+# -- tables --------------------------------------------------------------------------------------
+
+def first_table(markdown: str) -> tuple[list[str], list[list[str]]]:
+    """The header and rows of the first Markdown table of a text."""
     rows = [ln for ln in markdown.split("\n\n", 3)[2].splitlines() if ln.startswith("|")]
-    cells = [[c.strip() for c in ln.strip("|").split("|")] for ln in rows]
-    table = Table(title=title, title_style="bold")
-    for head in cells[0]:
-        table.add_column(head, overflow="fold")
-    for row in cells[2:]:
-        table.add_row(*row)
-    return table
+    cells = [[c.strip() for c in ln.strip().strip("|").split("|")] for ln in rows]
+    return cells[0], cells[2:]
+
+
+def markdown_lines(header: list[str], rows: list[list[str]]) -> list[str]:
+    """A Markdown table with its columns padded to a common width (every cell whole)."""
+    widths = [max(len(str(r[j])) if j < len(r) else 0 for r in [header, *rows]) for j in range(len(header))]
+    widths = [max(w, 3) for w in widths]
+
+    def line(cells) -> str:
+        return "| " + " | ".join(str(c).ljust(w) for c, w in zip(cells, widths)) + " |"
+
+    return [line(header), "| " + " | ".join("-" * w for w in widths) + " |", *(line(r) for r in rows)]
+
+
+def _words(text: str) -> int:
+    return max((len(w) for w in str(text).split()), default=0)
+
+
+def print_table(title: str, header: list[str], rows: list[list[str]]) -> None:
+    """Print a table: on a terminal as a rich table where every word fits whole in its column,
+    as one wrapped paragraph per row where the terminal is too narrow for that; elsewhere (a pipe,
+    a file, a CI log) as a plain, padded Markdown table with every number in full."""
+    if not _out.is_terminal:
+        _out.print(f"{title}\n", soft_wrap=True, highlight=False)
+        for ln in markdown_lines(header, rows):
+            _out.print(ln, soft_wrap=True, highlight=False)
+        return
+    mins = [max(_words(c) for c in [h, *(r[j] for r in rows if j < len(r))]) for j, h in enumerate(header)]
+    if sum(mins) + 3 * len(mins) + 1 <= _out.width:
+        table = Table(title=title, title_style="bold")
+        for head, width in zip(header, mins):
+            table.add_column(head, min_width=width, overflow="fold")
+        for row in rows:
+            table.add_row(*row)
+        _out.print(table)
+        return
+    _out.print(Text(title, style="bold"))
+    for row in rows:
+        _out.print("• " + "; ".join(f"{h}: {c}" for h, c in zip(header, row)), highlight=False)
 
 
 def main() -> None:
-    """Console-script entry point: usage errors, like input errors, are one line and exit 2."""
-    try:
-        code = app(standalone_mode=False)
-    except NoArgsIsHelpError as exc:
-        _out.print(exc.format_message())
-        sys.exit(0)
-    except UsageError as exc:
-        where = f" (see `{exc.ctx.command_path} --help`)" if exc.ctx is not None else ""
-        _err.print(Text.assemble(("error: ", "bold red"), " ".join(exc.format_message().split()), where),
-                   soft_wrap=True)
-        sys.exit(2)
-    except typer.Abort:
-        sys.exit(130)
+    """Console-script entry point: usage errors, like input errors, are one line and exit 2;
+    SIGINT and SIGTERM, from the moment the command line starts, end it with 130 or 143."""
+    with stop_signals_raise():
+        try:
+            code = app(standalone_mode=False)
+        except NoArgsIsHelpError as exc:
+            _out.print(exc.format_message())
+            sys.exit(0)
+        except UsageError as exc:
+            where = f" (see `{exc.ctx.command_path} --help`)" if exc.ctx is not None else ""
+            _err.print(Text.assemble(("error: ", "bold red"), " ".join(exc.format_message().split()), where),
+                       soft_wrap=True)
+            sys.exit(EXIT_INPUT_ERROR)
+        except (typer.Abort, KeyboardInterrupt) as exc:  # interrupted outside a command's body (parsing)
+            cause = exc if isinstance(exc, Interrupted) else exc.__cause__ or exc.__context__
+            signum = cause.signum if isinstance(cause, Interrupted) else signal.SIGINT
+            _err.print(_nothing_written(Interrupted(signum)), soft_wrap=True)
+            sys.exit(128 + signum)
     sys.exit(code if isinstance(code, int) else 0)
 
 

@@ -8,6 +8,7 @@ combination of the other swept keys, e.g. ripple factor against speed, one line 
 from __future__ import annotations
 
 import base64
+import contextlib
 import datetime as _dt
 import html
 import io
@@ -25,7 +26,7 @@ from markdown_it import MarkdownIt  # noqa: E402
 from .. import __version__  # noqa: E402
 from ..common.errors import DtclabInputError  # noqa: E402
 from ..engine.metrics import METRIC_KEYS  # noqa: E402
-from ..common.outdir import atomic_file  # noqa: E402
+from ..common.outdir import add_to_manifest, atomic_file  # noqa: E402
 
 UNITS = {"ripple_factor": "–", "torque_mean": "N·m", "torque_rms_error": "N·m", "torque_std": "N·m",
          "torque_bias": "N·m", "flux_mean": "Wb", "flux_rms_error": "Wb", "current_rms": "A",
@@ -84,18 +85,66 @@ def _markdown(text: str) -> str:
 def _page(title: str, kind: str, body: str) -> str:
     stamp = _dt.datetime.now().strftime("%Y-%m-%d %H:%M")
     return (f"<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\"><title>{html.escape(title)}</title>"
-            f"<style>{_CSS}</style></head><body><h1>{html.escape(title)}</h1>"
+            f"{GENERATOR}<style>{_CSS}</style></head><body><h1>{html.escape(title)}</h1>"
             f"<p class=\"meta\">dtclab {__version__} — {kind} report — written {stamp}</p>{body}</body></html>")
+
+
+# -- reading the directory's files ---------------------------------------------------------------
+
+def _damaged(path: Path, why: str) -> DtclabInputError:
+    return DtclabInputError("DIRECTORY", f"{path} {why}; run the command that wrote it again to rewrite it")
+
+
+def _text(path: Path) -> str:
+    try:
+        return path.read_text(encoding="utf-8")
+    except UnicodeDecodeError:
+        raise _damaged(path, "is not UTF-8 text") from None
+    except OSError as exc:
+        raise DtclabInputError("DIRECTORY", f"cannot read {path}: {exc.strerror or exc}") from None
+
+
+def _json(path: Path, fields: "dict[str, type | tuple]" = {}) -> dict:
+    """A JSON object file whose ``fields`` have the given types; a one-line error naming the file."""
+    try:
+        data = json.loads(_text(path))
+    except json.JSONDecodeError as exc:
+        raise _damaged(path, f"is not valid JSON ({exc})") from None
+    if not isinstance(data, dict):
+        raise _damaged(path, f"holds a JSON {type(data).__name__}, not an object")
+    for name, kind in fields.items():
+        if name not in data:
+            raise _damaged(path, f"has no {name!r}")
+        if isinstance(data[name], bool) or not isinstance(data[name], kind):
+            raise _damaged(path, f"has a {type(data[name]).__name__} for {name!r}")
+    return data
+
+
+def _toml_text(path: Path) -> str:
+    text = _text(path)
+    try:
+        tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise _damaged(path, f"is not valid TOML ({exc})") from None
+    return text
+
+
+_NUMBER = (int, float)
+_TUNE_FIELDS = {"key": str, "metric": str, "target": _NUMBER, "tolerance": _NUMBER, "rtol": _NUMBER,
+                "value": _NUMBER, "achieved": _NUMBER, "verdict": str, "evaluations": list}
 
 
 # -- run -----------------------------------------------------------------------------------------
 
 def _run_body(d: Path) -> str:
-    metrics = json.loads((d / "metrics.json").read_text(encoding="utf-8"))
+    metrics = _json(d / "metrics.json")
     rows = [[k, metrics.get(k), UNITS.get(k, "")] for k in METRIC_KEYS if k in metrics]
     parts = ["<h2>Metrics</h2>", _table(["metric", "value", "unit"], rows)]
+    warnings = metrics.get("warnings")
+    if isinstance(warnings, list) and warnings:
+        parts += ["<h3>Warnings</h3><ul>" + "".join(f"<li>{html.escape(str(w))}</li>" for w in warnings) + "</ul>"]
     if (d / "tune.json").is_file():  # a `dtclab tune` directory: the tuned run and its search
-        t = json.loads((d / "tune.json").read_text(encoding="utf-8"))
+        t = _json(d / "tune.json", _TUNE_FIELDS)
         parts += [f"<h2>Tuning of {html.escape(t['key'])}</h2>",
                   _table(["", ""], [["target", f"{t['metric']} = {t['target']:g} (± {t['tolerance']:.4g}, "
                                                 f"rtol {t['rtol']:g})"],
@@ -105,18 +154,20 @@ def _run_body(d: Path) -> str:
                                     ["runs", str(len(t["evaluations"]))]])]
     for png in sorted(d.glob("*.png")):
         parts.append(_img(png.read_bytes(), png.name))
-    parts += ["<h2>Scenario</h2>", _pre((d / "scenario.toml").read_text(encoding="utf-8"))]
+    parts += ["<h2>Scenario</h2>", _pre(_toml_text(d / "scenario.toml"))]
     return "".join(parts)
 
 
 # -- studies -------------------------------------------------------------------------------------
 
 def _study_body(d: Path) -> str:
-    parts = [_markdown((d / "table.md").read_text(encoding="utf-8"))]
+    parts = [_markdown(_text(d / "table.md"))]
     for png in sorted(d.glob("*.png")):
         parts.append(_img(png.read_bytes(), f"{d.name}/{png.name}"))
-    data = json.loads((d / "results.json").read_text(encoding="utf-8"))
+    data = _json(d / "results.json")
     assumptions = data.get("assumptions", {})
+    if not isinstance(assumptions, dict):
+        raise _damaged(d / "results.json", "has assumptions that are not a table")
     if assumptions:
         parts += ["<h3>Assumptions</h3>",
                   _table(["assumption", "value"], [[k, json.dumps(v, ensure_ascii=False) if not isinstance(v, str) else v]
@@ -193,7 +244,7 @@ def _sweep_body(d: Path) -> str:
         parts.append(f"<p>… {len(rows) - TABLE_ROWS} more rows in results.parquet.</p>")
     base = d / "base.toml"
     if base.is_file():
-        parts += ["<h2>Base scenario</h2>", _pre(base.read_text(encoding="utf-8"))]
+        parts += ["<h2>Base scenario</h2>", _pre(_text(base))]
     return "".join(parts)
 
 
@@ -212,7 +263,6 @@ def render_report(directory: "str | Path") -> tuple[str, str]:
         raise DtclabInputError("DIRECTORY", f"{d} holds an unfinished sweep ({count_points(d)} points stored): "
                                "run the same `dtclab sweep` command again to finish it, then report")
     if (d / "metrics.json").is_file() and (d / "scenario.toml").is_file():
-        tomllib.loads((d / "scenario.toml").read_text(encoding="utf-8"))
         return "run", _page(f"Run — {d.name}", "run", _run_body(d))
     if _is_study(d):
         return "study", _page(f"Study — {d.name}", "study", _study_body(d))
@@ -224,10 +274,46 @@ def render_report(directory: "str | Path") -> tuple[str, str]:
                            "`dtclab run`, results.parquet from `dtclab sweep`, or study folders from `dtclab reproduce`)")
 
 
+#: Written into every report page: an existing report.html is replaced only when it holds this.
+GENERATOR = '<meta name="generator" content="dtclab">'
+
+
 def write_report(directory: "str | Path") -> Path:
-    """Write ``DIRECTORY/report.html`` (atomically) and return its path."""
-    _, page = render_report(directory)
-    target = Path(directory) / "report.html"
-    with atomic_file(target) as tmp:
+    """Write ``DIRECTORY/report.html`` (whole, or not at all) and return its path.
+
+    Raises
+    ------
+    DtclabInputError
+        ``directory`` is no result directory, one of its files is damaged, it cannot be written,
+        or it holds a ``report.html`` that dtclab did not write.
+    """
+    d = Path(directory)
+    target = d / "report.html"
+    if target.is_symlink() or target.exists() and (not target.is_file() or not _ours(target)):
+        raise DtclabInputError("DIRECTORY", f"{target} exists and was not written by dtclab; move it away first")
+    if not d.is_dir():
+        render_report(d)  # (names what is wrong)
+    with contextlib.ExitStack() as stack:
+        try:  # created first: an unwritable directory fails before the work
+            tmp = stack.enter_context(atomic_file(target))
+        except OSError as exc:
+            raise DtclabInputError("DIRECTORY", f"cannot write in {d}: {exc.strerror or exc}") from None
+        _, page = render_report(d)
         tmp.write_text(page, encoding="utf-8")
+    add_to_manifest(d, "report.html")
     return target
+
+
+def _ours(path: Path) -> bool:
+    """Whether a report.html was written by dtclab (this version's generator tag, or the
+    signature line of earlier ones)."""
+    head = _head(path)
+    return GENERATOR in head or '<p class="meta">dtclab ' in head
+
+
+def _head(path: Path) -> str:
+    try:
+        with open(path, encoding="utf-8", errors="replace") as f:
+            return f.read(4096)
+    except OSError:
+        return ""

@@ -1,42 +1,80 @@
-"""`dtclab run` and `dtclab tune`: simulate one scenario and write its result directory."""
+"""`dtclab run`, `dtclab tune` and `dtclab reproduce`: simulate and write result directories.
+
+Every directory is staged before anything is computed (an ``--out`` that may not be replaced, or
+cannot be written, fails at once) and published whole at the end (:mod:`dtclab.common.outdir`).
+"""
 
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Optional
+from typing import Callable, Optional
 
-from ..common.outdir import atomic_directory, check_replaceable, write_json
+from ..common.outdir import atomic_directory, write_json
 from ..figures.plots import torque_figure, tune_figure
-from ..engine.result import Result
+from ..engine.result import WAVEFORM_FORMATS, Result
 from ..input.scenario import Scenario
 from ..engine.simulation import ProgressFn, simulate
 from ..runs.tuning import Tuning
 
-
-def write_run(result: Result, directory: Path) -> None:
-    """Write metrics.json, scenario.toml, waveforms.npz and torque.png into ``directory``."""
-    write_json(directory / "metrics.json", result.metrics)
-    (directory / "scenario.toml").write_text(result.scenario.to_toml(), encoding="utf-8")
-    result.save_waveforms(directory / "waveforms.npz")
-    torque_figure(result, directory / "torque.png")
+#: Callback naming what is being done now, e.g. ``"writing torque.png"``.
+PhaseFn = Callable[[str], None]
 
 
-def run_to_directory(scenario: Scenario, out: "str | Path", progress: Optional[ProgressFn] = None) -> Result:
-    """Simulate ``scenario`` and write its result directory atomically; return the result."""
-    check_replaceable(Path(out).resolve())  # before the work, not after
-    result = simulate(scenario, progress=progress)
-    with atomic_directory(out, "run") as stage:
-        write_run(result, stage)
+def _say(phase: Optional[PhaseFn], what: str) -> None:
+    if phase is not None:
+        phase(what)
+
+
+def run_files(fmt: str = "npz") -> tuple[str, ...]:
+    """The files of a run directory."""
+    return ("metrics.json", "scenario.toml", f"waveforms.{fmt}", "torque.png")
+
+
+def write_run(result: Result, directory: Path, fmt: str = "npz", phase: Optional[PhaseFn] = None) -> None:
+    """Write metrics.json, scenario.toml, the waveforms (``.npz`` or MATLAB ``.mat``) and
+    torque.png into ``directory``."""
+    metrics, scenario, waveforms, figure = run_files(fmt)
+    _say(phase, f"writing {metrics}")
+    write_json(directory / metrics, result.metrics)
+    (directory / scenario).write_text(result.scenario.to_toml(), encoding="utf-8")
+    _say(phase, f"writing {waveforms}")
+    result.save_waveforms(directory / waveforms, fmt)
+    _say(phase, f"drawing {figure}")
+    torque_figure(result, directory / figure)
+
+
+def _check_format(fmt: str) -> None:
+    from ..common.errors import DtclabInputError
+
+    if fmt not in WAVEFORM_FORMATS:
+        raise DtclabInputError("--format", f"must be one of {', '.join(WAVEFORM_FORMATS)}, got {fmt!r}")
+
+
+def run_to_directory(scenario: Scenario, out: "str | Path", progress: Optional[ProgressFn] = None,
+                     fmt: str = "npz", phase: Optional[PhaseFn] = None) -> Result:
+    """Simulate ``scenario`` and write its result directory whole; return the result."""
+    _check_format(fmt)
+    with atomic_directory(out, "run") as stage:  # checked and staged before the work
+        result = simulate(scenario, progress=progress)
+        write_run(result, stage, fmt, phase)
     return result
 
 
-def tuning_to_directory(tuning: Tuning, out: "str | Path", progress: Optional[ProgressFn] = None) -> Result:
+def tuning_to_directory(tuning: "Tuning | Callable[[], Tuning]", out: "str | Path",
+                        progress: Optional[ProgressFn] = None, fmt: str = "npz",
+                        phase: Optional[PhaseFn] = None) -> tuple[Tuning, Result]:
     """Write the run of the tuned scenario (as :func:`run_to_directory`, with its dense output)
-    plus ``tune.json`` (the search) and ``tune.png`` into ``out``, atomically; return the run."""
-    check_replaceable(Path(out).resolve())
-    result = simulate(tuning.scenario.resolved(), progress=progress)
-    with atomic_directory(out, "run") as stage:
-        write_run(result, stage)
-        write_json(stage / "tune.json", tuning.to_dict())
-        tune_figure(tuning, stage / "tune.png")
-    return result
+    plus ``tune.json`` (the search) and ``tune.png`` into ``out``, whole.
+
+    ``tuning`` is a finished search, or a function that runs it (called once ``out`` is staged:
+    an ``out`` that cannot be written fails before the search). Returns the search and the run.
+    """
+    _check_format(fmt)
+    with atomic_directory(out, "tune") as stage:
+        found = tuning() if callable(tuning) else tuning
+        result = simulate(found.scenario.resolved(), progress=progress)
+        write_run(result, stage, fmt, phase)
+        write_json(stage / "tune.json", found.to_dict())
+        _say(phase, "drawing tune.png")
+        tune_figure(found, stage / "tune.png")
+    return found, result

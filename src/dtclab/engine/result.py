@@ -2,15 +2,21 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from ..common.errors import DtclabInputError
+from ..input.checks import array
 from ..model.machine import MachineParams
 from ..model.propagation import stator_current
 from ..model.propagation import torque as plant_torque
 from .trajectory import evaluate_at
+
+#: File formats of :meth:`Result.save_waveforms`: numpy's ``.npz`` and MATLAB's ``.mat``.
+WAVEFORM_FORMATS = ("npz", "mat")
 
 
 @dataclass(frozen=True)
@@ -71,9 +77,31 @@ class Result:
     final_speed: float
     torque_reference: tuple = field(default=((0.0,), (0.0,)))
 
+    @property
+    def end_time(self) -> float:
+        """End of the recorded solution [s]: the end of the last period (``>= operation.duration``)."""
+        last = self.segments[-1]
+        return float(last["t"] + last["dt"])
+
+    def _times(self, times) -> np.ndarray:
+        t = array("times", times, float, math.inf, "s")
+        end = self.end_time
+        outside = (t < 0.0) | (t > end)
+        if outside.any():
+            i = int(np.argmax(outside))
+            raise DtclabInputError("times", f"must lie inside the run, 0 <= t <= {end:.9g} s (the end of its last "
+                                   f"period); got {t[i]!r} at index {i}")
+        return t
+
     def state_at(self, times: "np.ndarray | list[float]"):
-        """Exact ``(ψ_s, ψ_r)`` [Wb] at arbitrary times inside the run, in the order given."""
-        t = np.asarray(times, dtype=float).ravel()
+        """Exact ``(ψ_s, ψ_r)`` [Wb] at arbitrary times inside the run, in the order given.
+
+        Raises
+        ------
+        DtclabInputError
+            A time that is not a finite number, or lies outside ``[0, end_time]``.
+        """
+        t = self._times(times)
         order = np.argsort(t, kind="stable")
         ps_sorted, pr_sorted, _ = evaluate_at(self.plant.model(), self.segments, t[order])
         ps = np.empty_like(ps_sorted)
@@ -83,20 +111,33 @@ class Result:
         return ps, pr
 
     def torque_at(self, times: "np.ndarray | list[float]") -> np.ndarray:
-        """Exact true torque [N·m] at arbitrary times inside the run."""
+        """Exact true torque [N·m] at arbitrary times inside the run (as :meth:`state_at`)."""
         ps, pr = self.state_at(times)
         return plant_torque(self.plant.model(), ps, pr)
 
     def current_at(self, times: "np.ndarray | list[float]") -> np.ndarray:
-        """Exact stator current [A] at arbitrary times inside the run."""
+        """Exact stator current [A] at arbitrary times inside the run (as :meth:`state_at`)."""
         ps, pr = self.state_at(times)
         return stator_current(self.plant.model(), ps, pr)
 
-    def save_waveforms(self, path: "str | Path") -> None:
-        """Write segments, controller log and dense output to one ``.npz`` file."""
+    def waveform_arrays(self) -> dict:
+        """Segments (``segment_*``), controller log (``log_*``) and dense output (``dense_*``) by name."""
         arrays = {f"segment_{k}": self.segments[k] for k in self.segments.dtype.names}
         arrays.update({f"log_{k}": self.log[k] for k in self.log.dtype.names})
         if self.dense is not None:
             for k in ("t", "torque", "i_s", "psi_s", "psi_r", "state"):
                 arrays[f"dense_{k}"] = getattr(self.dense, k)
-        np.savez_compressed(path, **arrays)
+        return arrays
+
+    def save_waveforms(self, path: "str | Path", fmt: str = "npz") -> None:
+        """Write :meth:`waveform_arrays` to one file: ``npz`` (numpy, compressed) or ``mat``
+        (MATLAB 5 format via :func:`scipy.io.savemat`, one column vector per name)."""
+        if fmt == "npz":
+            np.savez_compressed(path, **self.waveform_arrays())
+        elif fmt == "mat":
+            from scipy.io import savemat
+
+            savemat(path, {k: np.ascontiguousarray(v) for k, v in self.waveform_arrays().items()},
+                    do_compression=True, oned_as="column")
+        else:
+            raise DtclabInputError("format", f"must be one of {', '.join(WAVEFORM_FORMATS)}, got {fmt!r}")

@@ -20,7 +20,7 @@ from typing import Iterable
 
 from ..common.errors import DtclabInputError
 from ..engine.metrics import METRIC_KEYS
-from ..common.outdir import MARKER, check_parents, mark
+from ..common.outdir import KINDS, MARKER, check_parents, kind_of, make_parents, mark, os_reason
 
 #: Layout of the points table; a store of another layout (another dtclab version) is refused.
 _LAYOUT = "idx,point_key,wall_s," + ",".join(METRIC_KEYS)
@@ -52,12 +52,19 @@ class Store:
             raise DtclabInputError("--out", f"{d} is a file, not a directory")
         check_parents(d)
         if d.is_dir() and not (d / "store.sqlite").is_file() and any(p.name != ".lock" for p in d.iterdir()):
+            kind = kind_of(d)
+            if kind in KINDS and kind != "sweep":
+                raise DtclabInputError("--out", f"{d} was written by `dtclab {kind}`; a sweep needs a directory of its "
+                                       "own: choose another one")
             raise DtclabInputError("--out", f"{d} exists and holds no dtclab sweep; choose another directory")
-        d.mkdir(parents=True, exist_ok=True)
+        make_parents(d)
         self.directory = d
         self.fingerprint = fingerprint
         self.conn: "sqlite3.Connection | None" = None
-        self._lock = open(d / ".lock", "a+")  # noqa: SIM115 - held for the store's lifetime
+        try:
+            self._lock = open(d / ".lock", "a+")  # noqa: SIM115 - held for the store's lifetime
+        except OSError as exc:
+            raise DtclabInputError("--out", f"cannot write in {d}: {os_reason(exc)}") from None
         try:
             fcntl.flock(self._lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:

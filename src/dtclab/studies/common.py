@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Iterable, Optional, Sequence
 
-from ..common.outdir import atomic_directory, check_replaceable, write_json
+from ..common.outdir import atomic_directory, check_replaceable, publish, staging_root, write_json
 from ..engine.result import Result
 from ..input.scenario import Scenario, load_scenario
 from ..engine.simulation import simulate
@@ -62,12 +62,38 @@ def pct(x: "float | None", digits: int = 1) -> str:
 def run_study(name: str, out: "str | Path", progress: Optional[StudyProgress], batch: Batch,
               summarize: Callable[[Batch], dict], table: Callable[[dict], str],
               figures: Callable[[Batch, Path], None]) -> dict:
-    """Run a study's batch and write ``OUT/<name>/`` (results.json, table.md, figures) whole."""
-    check_replaceable((Path(out) / name).resolve())  # before the work, not after
-    batch.run(progress)
-    summary = summarize(batch)
-    with atomic_directory(Path(out) / name, "study") as stage:
+    """Run a study's batch and write ``OUT/<name>/`` (results.json, table.md, figures) whole; the
+    target is checked, and staged, before anything is computed."""
+    with atomic_directory(Path(out) / name, "reproduce") as stage:
+        batch.run(progress)
+        summary = summarize(batch)
         write_json(stage / "results.json", summary)
         (stage / "table.md").write_text(table(summary), encoding="utf-8")
         figures(batch, stage)
     return summary
+
+
+def reproduce(studies: dict, out: "str | Path",
+              progress: Optional[Callable[[str, int, int], None]] = None) -> dict[str, dict]:
+    """Run several studies and write ``OUT/<name>/`` for every one of them — all, or (on an error
+    or an interrupt) none: every target is checked before anything is computed, the studies are
+    written into a staging directory inside ``OUT``, and published together at the end.
+
+    Parameters
+    ----------
+    studies : dict
+        Study name -> module with ``run(out, progress)`` (:data:`dtclab.studies.STUDIES`).
+    out : path
+        The parent directory.
+    progress : callable(study, runs done, runs total), optional
+    """
+    out = Path(out).absolute()
+    for name in studies:
+        check_replaceable(out / name, "reproduce")
+    summaries = {}
+    with staging_root(out) as root:
+        for name, mod in studies.items():
+            step = None if progress is None else (lambda done, total, name=name: progress(name, done, total))
+            summaries[name] = mod.run(root, progress=step)
+        publish([(root / name, out / name) for name in studies], "reproduce")
+    return summaries
