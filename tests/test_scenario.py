@@ -124,6 +124,8 @@ def test_fuzzed_documents_give_a_result_or_a_named_error(doc):
     except DtclabInputError as exc:
         assert exc.key and "\n" not in str(exc)
         return
+    warnings = res.metrics.pop("warnings")
+    assert isinstance(warnings, list) and all(isinstance(w, str) and "\n" not in w for w in warnings)
     for key, value in res.metrics.items():
         assert value is None or math.isfinite(value), key
 

@@ -14,6 +14,8 @@ functions take records, not arrays (see :mod:`dtclab.common.records`).
 
 from __future__ import annotations
 
+import math
+
 import numba
 
 from ..control.dispatch import controller_step
@@ -49,6 +51,20 @@ def _advance(m, mech, p, seg, t0: float, h: float, state: int, vdc: float, ts: f
     p.n_segments += 1
     p.psi_s = new_s
     p.psi_r = new_r
+
+
+#: The shaft has run away beyond this speed [rad/s]: the largest ``operation.speed_rpm`` a scenario
+#: may give (1e5 rpm). A run stops there (:func:`plant_state_ok`).
+RUNAWAY_SPEED = 1e5 * 2.0 * math.pi / 60.0
+
+
+@numba.njit(cache=True, inline="always")
+def plant_state_ok(p) -> bool:
+    """False once the plant state is not finite (NaN compares false) or the speed is beyond
+    :data:`RUNAWAY_SPEED`: the run has diverged. One comparison chain per period."""
+    x = p.psi_s.real * p.psi_s.real + p.psi_s.imag * p.psi_s.imag + p.psi_r.real * p.psi_r.real \
+        + p.psi_r.imag * p.psi_r.imag
+    return x < math.inf and abs(p.omega_m) <= RUNAWAY_SPEED
 
 
 @numba.njit(cache=True, inline="always")
@@ -122,7 +138,8 @@ def run_builtin(k_start: int, k_end: int, m, mech, sens, vdc: float, ts: float, 
     """Periods ``k_start … k_end − 1`` with a built-in controller: the period loop of DESIGN.md §2.
 
     ``cstate``, ``samples``, ``pst`` are one-record arrays; ``plans`` has one record per period
-    plus one (a delayed decision writes ahead); ``log`` one row per period.
+    plus one (a delayed decision writes ahead); ``log`` one row per period. Returns -1, or the
+    period after which the plant state diverged (:func:`plant_state_ok`; the loop stops there).
     """
     p = pst[0]
     cs = cstate[0]
@@ -139,8 +156,17 @@ def run_builtin(k_start: int, k_end: int, m, mech, sens, vdc: float, ts: float, 
                 take_sample(m, sens, p, smp, j)
             controller_step(cp, cs, k, t_ref, smp, vdc, smp.omega_m, prev, plans[k], plans[k], log[k])
         execute_period(k, m, mech, sens, vdc, ts, delay, smp, plans[k], p, seg, phi_ts, gain, md)
+        if not plant_state_ok(p):
+            return k
         if delay == 1:
             controller_step(cp, cs, k, t_ref, smp, vdc, smp.omega_m, prev, plans[k], plans[k + 1], log[k])
+    return -1
+
+
+@numba.njit(cache=True)
+def plant_state_ok_at(pst) -> bool:
+    """:func:`plant_state_ok` on a one-record array (for Python callers)."""
+    return plant_state_ok(pst[0])
 
 
 @numba.njit(cache=True)

@@ -14,9 +14,9 @@ from typing import Any, Callable, Optional
 import numpy as np
 
 from ..control.builtin import control_params, new_plans, new_samples
-from ..control.protocol import Controller, Measurement
-from .loop import execute_period_at, run_builtin, speed_cache, take_samples_at
-from ..common.errors import DtclabInputError
+from ..control.protocol import Controller, Measurement, check_controller, check_plan
+from .health import divergence_error, operating_point_warnings
+from .loop import execute_period_at, plant_state_ok_at, run_builtin, speed_cache, take_samples_at
 from ..model.machine import rpm_to_rad_s
 from ..model.mechanics import MechanicalParams
 from .metrics import compute_metrics
@@ -101,39 +101,27 @@ def _run_compiled(run: _Run, progress: Optional[ProgressFn]) -> None:
     cstate = np.zeros(1, CONTROLLER_STATE_DTYPE)
     for k0 in range(0, run.n, CHUNK_PERIODS):
         k1 = min(k0 + CHUNK_PERIODS, run.n)
-        run_builtin(k0, k1, run.m, run.mech, run.sens, run.vdc, run.ts, run.delay, run.ref_times,
-                    run.ref_values, cp, cstate, run.samples, run.plans, run.pst, run.seg, run.log)
+        bad = run_builtin(k0, k1, run.m, run.mech, run.sens, run.vdc, run.ts, run.delay, run.ref_times,
+                          run.ref_values, cp, cstate, run.samples, run.plans, run.pst, run.seg, run.log)
+        if bad >= 0:
+            raise divergence_error(run.sc, run.pst[0], bad)
         if progress is not None:
             progress(k1, run.n)
 
 
 def _store_user_plan(run: _Run, k: int, plan: Any) -> None:
-    try:
-        items = [(int(v), float(d)) for v, d in plan]
-    except (TypeError, ValueError):
-        raise DtclabInputError("controller.plan", "must be a sequence of (vector 0…7, duration s) pairs") from None
-    if not 1 <= len(items) <= MAX_PLAN_SEGMENTS:
-        raise DtclabInputError("controller.plan", f"must have 1 to {MAX_PLAN_SEGMENTS} segments, got {len(items)}")
-    row = run.plans[k]
-    total = 0.0
+    """Check the plan a plain-Python controller made in period ``k`` (from its samples) and store
+    it for the period it applies to, ``k + delay``."""
+    items = check_plan(plan, k, run.ts)
+    row = run.plans[k + run.delay]
     for j, (v, d) in enumerate(items):
-        if not 0 <= v <= 7:
-            raise DtclabInputError("controller.plan", f"vector index must be 0…7, got {v}")
-        if not (math.isfinite(d) and d >= 0.0):
-            raise DtclabInputError("controller.plan", f"durations must be finite and >= 0 s, got {d}")
         row["vec"][j] = v
         row["dur"][j] = d
-        total += d
-    if abs(total - run.ts) > 1e-9 * run.ts:
-        raise DtclabInputError("controller.plan", f"durations must sum to control.ts = {run.ts} s, got {total}")
     row["n"] = len(items)
 
 
 def _run_python(run: _Run, controller: Controller, progress: Optional[ProgressFn]) -> None:
-    delay = int(getattr(controller, "delay", run.delay))
-    if delay != run.delay or tuple(float(x) for x in controller.sample_times) != run.sample_times:
-        raise DtclabInputError("controller", "its delay and sample_times must match the scenario's control.delay "
-                               f"= {run.delay} and control.sample_times = {list(run.sample_times)}")
+    delay = run.delay
     if hasattr(controller, "reset"):
         controller.reset(run.ts, run.n)
     ns = len(run.sample_times)
@@ -149,7 +137,7 @@ def _run_python(run: _Run, controller: Controller, progress: Optional[ProgressFn
         smp = run.samples[0]
         meas = Measurement(k, k * run.ts, run.sample_times, smp["i_s"][:ns].copy(), run.vdc,
                            float(smp["omega_m"]), t_ref, smp["psi_true"][:ns].copy())
-        _store_user_plan(run, k + delay, controller.plan(meas))
+        _store_user_plan(run, k, controller.plan(meas))
         row = run.log[k]
         row["t"] = k * run.ts + run.sample_times[-1]
         row["t_apply"] = (k + delay) * run.ts
@@ -161,6 +149,8 @@ def _run_python(run: _Run, controller: Controller, progress: Optional[ProgressFn
             decide(k)
         execute_period_at(k, run.m, run.mech, run.sens, run.vdc, run.ts, delay, run.samples, run.plans, run.pst,
                           run.seg, *speed)
+        if not plant_state_ok_at(run.pst):
+            raise divergence_error(run.sc, run.pst[0], k)
         if delay == 1:
             decide(k)
         if progress is not None and ((k + 1) % every == 0 or k + 1 == run.n):
@@ -194,10 +184,23 @@ def simulate(scenario: "Scenario | dict | str | None" = None, controller: Option
     Returns
     -------
     Result
-        The exact piecewise solution, the controller log, dense waveforms and ``.metrics``.
+        The exact piecewise solution, the controller log, dense waveforms and ``.metrics`` (with
+        ``metrics["warnings"]``: the operating point is out of the drive's reach, see
+        :func:`~dtclab.engine.health.operating_point_warnings`).
+
+    Raises
+    ------
+    DtclabInputError
+        An invalid scenario, or a controller that breaks the protocol (naming the period).
+    DtclabRunError
+        The run diverged (a non-finite plant state or a runaway shaft, see
+        :func:`~dtclab.engine.health.divergence_error`), or its metrics would need more memory
+        than allowed.
     """
     sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
     sc = sc.resolved()
+    if controller is not None:
+        check_controller(controller, sc.control.delay, tuple(sc.sample_times))
     run = _Run(sc, BUILTIN_PLAN_SEGMENTS if controller is None else MAX_PLAN_SEGMENTS)
     if controller is None:
         _run_compiled(run, progress)
@@ -206,6 +209,7 @@ def simulate(scenario: "Scenario | dict | str | None" = None, controller: Option
     seg = run.seg[: run.pst[0]["n_segments"]]
     metrics = compute_metrics(run.m, seg, sc.operation.settle, sc.operation.duration, sc.flux_ref,
                               run.ref_times, run.ref_values)
+    metrics["warnings"] = operating_point_warnings(sc, metrics)
     dense = None
     if sc.output.dt > 0:
         dense = dense_output(run.m, seg, sc.output_start, sc.operation.duration, sc.output.dt)

@@ -1,0 +1,93 @@
+"""Can a run's outcome be trusted? Divergence stops it; an unreachable operating point warns.
+
+* **Divergence** — the compiled loop checks the plant state after every period
+  (:func:`dtclab.engine.loop.plant_state_ok`: finite fluxes, speed within ±1e5 rpm, the range a
+  scenario may give) and stops at the first period that fails; :func:`divergence_error` says
+  when, in which period, and the likely cause. (Without the check, a runaway shaft sends the
+  electrical speed, and with it the quadrature nodes the metrics need, beyond any memory.)
+* **An operating point the drive does not reach** — :func:`operating_point_warnings` gives one
+  line for each of these (thresholds stated, chosen so that the reproduced studies and the example
+  sweeps warn only where the drive really misses its point — there, a flux estimator misled by
+  a plant resistance of half the controller's):
+
+  - the steady state at (ψ*, T*, speed) needs a stator voltage above ``2/π·Vdc``, the
+    fundamental of six-step operation — no switching pattern gives more; or T* is beyond the
+    pull-out torque at ψ* (checked for every value the reference takes);
+  - the mean torque over the metrics window is off T* by more than ``max(|T*|, T_nom)``;
+  - the mean stator flux is off ψ* by more than 20 %.
+"""
+
+from __future__ import annotations
+
+import math
+
+from ..common.errors import DtclabInputError, DtclabRunError
+from ..model.machine import rpm_to_rad_s
+from ..model.steady import steady_state
+from .loop import RUNAWAY_SPEED
+
+#: Warn when the mean flux is off ψ* by more than this share of ψ* [-].
+FLUX_TOLERANCE = 0.2
+
+
+def divergence_error(sc, p, k: int) -> DtclabRunError:
+    """The error for a run whose plant state ``p`` (a plant-state record) failed the check after
+    period ``k``."""
+    ts = sc.control.ts
+    op = sc.operation
+    when = f"at t = {(k + 1) * ts:.6g} s (end of period {k})"
+    finite = all(math.isfinite(x) for x in (p["psi_s"].real, p["psi_s"].imag, p["psi_r"].real, p["psi_r"].imag,
+                                           p["omega_m"]))
+    if finite:
+        rpm = p["omega_m"] * 60.0 / (2.0 * math.pi)
+        plant = sc.plant_machine()
+        cause = (f"the shaft ran away: its speed reached {rpm:.4g} rpm, beyond ±{RUNAWAY_SPEED * 60 / (2 * math.pi):g} "
+                 f"rpm; likely cause: operation.load_torque = {op.load_torque:g} N·m against machine.J = {plant.J:g} "
+                 f"kg·m² (with operation.mechanics on, |T_L|/J = {abs(op.load_torque) / plant.J:.3g} rad/s²)")
+    elif op.mechanics:
+        cause = ("the plant state is no longer finite; likely cause: the mechanics (operation.load_torque = "
+                 f"{op.load_torque:g} N·m, machine.J = {sc.plant_machine().J:g} kg·m²) drove the speed to overflow")
+    else:
+        cause = ("the plant state is no longer finite; likely cause: the controller's plan (a non-finite duration "
+                 "or vector) — at constant speed the machine itself is stable")
+    return DtclabRunError(f"the run diverged {when}: {cause}; nothing was computed from it")
+
+
+def _voltage_needed(plant, psi: float, torque: float, omega_e: float) -> float:
+    """Stator-voltage amplitude [V] of the steady state at (ψ, T, ω_e): ``u = Rs i_s + jω₁ψ_s``."""
+    psi_s, psi_r, omega_1 = steady_state(plant, psi, torque, omega_e)
+    m = plant.model()
+    i_s = m.cs_s * psi_s + m.cs_r * psi_r
+    return abs(plant.Rs * i_s + 1j * omega_1 * psi_s)
+
+
+def operating_point_warnings(sc, metrics: dict) -> list[str]:
+    """One line for each sign that the drive does not reach its operating point (module doc)."""
+    plant = sc.plant_machine()
+    op = sc.operation
+    psi = sc.flux_ref
+    omega_e = plant.pp * rpm_to_rad_s(op.speed_rpm)
+    limit = 2.0 / math.pi * sc.inverter.vdc
+    out = []
+    for torque in dict.fromkeys([op.torque_ref, *(float(s[1]) for s in op.torque_steps)]):
+        try:
+            u = _voltage_needed(plant, psi, torque, omega_e)
+        except DtclabInputError:
+            out.append(f"T* = {torque:g} N·m is beyond the pull-out torque of the machine at ψ* = {psi:g} Wb: no "
+                       "steady state can hold it")
+            continue
+        if u > limit:
+            out.append(f"the operating point ψ* = {psi:g} Wb, T* = {torque:g} N·m at {op.speed_rpm:g} rpm needs a stator "
+                       f"voltage of {u:.4g} V, more than the inverter can give (2/π·Vdc = {limit:.4g} V, six-step)")
+    bias, mean = metrics.get("torque_bias"), metrics.get("torque_mean")
+    if bias is not None and mean is not None and math.isfinite(bias):
+        ref = mean - bias  # the mean reference over the window
+        allowed = max(abs(ref), plant.T_nom)
+        if abs(bias) > allowed:
+            out.append(f"mean torque {mean:.6g} N·m is far from T* = {ref:.6g} N·m (off by {abs(bias):.4g} N·m, more than "
+                       f"max(|T*|, T_nom) = {allowed:.4g} N·m): the drive does not hold its torque")
+    flux = metrics.get("flux_mean")
+    if flux is not None and math.isfinite(flux) and abs(flux - psi) > FLUX_TOLERANCE * psi:
+        out.append(f"mean stator flux {flux:.6g} Wb is far from ψ* = {psi:g} Wb (off by {abs(flux - psi) / psi:.0%}, more "
+                   f"than {FLUX_TOLERANCE:.0%}): the drive does not hold its flux")
+    return out
