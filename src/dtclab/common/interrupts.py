@@ -37,11 +37,13 @@ def _raise_interrupted(signum, frame) -> None:
 
 @contextlib.contextmanager
 def stop_signals_raise() -> Iterator[None]:
-    """SIGINT and SIGTERM raise :class:`Interrupted` inside the block (previous handlers after)."""
+    """SIGINT and SIGTERM raise :class:`Interrupted` inside the block (previous handlers after);
+    a signal the process was started ignoring (a background job's SIGINT) stays ignored."""
     if not _main_thread():
         yield
         return
-    previous = {s: signal.signal(s, _raise_interrupted) for s in STOP_SIGNALS}
+    previous = {s: signal.signal(s, _raise_interrupted) for s in STOP_SIGNALS
+                if signal.getsignal(s) is not signal.SIG_IGN}
     try:
         yield
     finally:

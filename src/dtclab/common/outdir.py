@@ -317,7 +317,7 @@ def staging_root(parent: "str | Path", key: str = "--out") -> Iterator[Path]:
     """A hidden staging directory inside ``parent`` (created with its missing parents), removed
     when the block ends; results are built inside it and :func:`publish`-ed from it."""
     parent = Path(parent).absolute()
-    root, made = new_stage(parent / ".stage", key)
+    root, made = new_stage(parent / "stage", key)  # (named .stage.<pid>-<hex>.partial)
     try:
         yield root
     finally:

@@ -23,7 +23,7 @@ from rich.progress import (
 )
 
 from ..common.errors import DtclabInputError, DtclabRunError, Interrupted
-from ..common.interrupts import stop_signals_raise
+from ..common.interrupts import STOP_SIGNALS, stop_signals_raise
 
 try:  # typer >= 0.25 vendors click
     from typer._click.exceptions import NoArgsIsHelpError, UsageError
@@ -87,26 +87,29 @@ def fail(exc: "DtclabInputError | DtclabRunError") -> None:
 
 def _nothing_written(exc: Interrupted) -> str:
     if exc.written:
-        return f"interrupted after {', '.join(f'{p}/' for p in exc.written)} had been written whole"
+        return f"interrupted after {', '.join(map(str, exc.written))} had been written whole"
     return "interrupted: nothing written"
 
 
 @contextlib.contextmanager
-def guarded(interrupted: Callable[[Interrupted], str] = _nothing_written) -> Iterator[None]:
+def guarded(interrupted: Callable[[Interrupted], str] = _nothing_written) -> Iterator[list]:
     """Run a command's body: bad input is one line and exit 2, a run that cannot finish (or a
     file that cannot be written) one line and exit 1; SIGINT and SIGTERM unwind the body (every
-    staging directory is removed), print ``interrupted(exc)`` and exit 130 or 143."""
+    staging directory is removed), print ``interrupted(exc)`` and exit 130 or 143.
+
+    Yields a list for the body to append each result to once it is written, so that an interrupt
+    after that (while the summary is printed) says so."""
+    written: list = []
     with stop_signals_raise():
         try:
-            yield
+            yield written
         except (DtclabInputError, DtclabRunError) as exc:
             fail(exc)
-        except Interrupted as exc:
-            _err.print(interrupted(exc), soft_wrap=True)
-            raise typer.Exit(code=exc.exit_code) from None
-        except KeyboardInterrupt:  # a SIGINT delivered before the handlers were in place
-            _err.print(interrupted(Interrupted(signal.SIGINT)), soft_wrap=True)
-            raise typer.Exit(code=128 + signal.SIGINT) from None
+        except KeyboardInterrupt as exc:  # Interrupted, or a SIGINT before the handlers were in place
+            stop = exc if isinstance(exc, Interrupted) else Interrupted(signal.SIGINT)
+            stop.written.extend(p for p in written if p not in stop.written)
+            _err.print(interrupted(stop), soft_wrap=True)
+            raise typer.Exit(code=stop.exit_code) from None
         except OSError as exc:  # e.g. a disk that fills up while the files are written
             where = f"{exc.filename}: " if exc.filename else ""
             fail(DtclabRunError(f"cannot write the result: {where}{exc.strerror or exc}"))
@@ -137,15 +140,16 @@ def run(
     """Simulate one scenario; write metrics.json, scenario.toml, waveforms.npz (or .mat) and torque.png."""
     from .runner import run_files, run_to_directory
 
-    with guarded():
+    with guarded() as written:
         overrides = dict(parse_override(item) for item in set_)
         sc = load_scenario(scenario, overrides).resolved()
         with progress_bar() as bar:
             steps = Steps(bar, f"{sc.control.kind} @ {sc.operation.speed_rpm:g} rpm", sc.n_periods, "computing metrics")
             result = run_to_directory(sc, out, progress=steps.progress, fmt=fmt, phase=steps.phase)
-    _print_warnings(result.metrics)
-    _out.print(f"wrote {out}/ ({', '.join(run_files(fmt))})", soft_wrap=True)
-    _out.print(_summary_line(result.metrics), highlight=False, soft_wrap=True)
+        written.append(out)
+        _print_warnings(result.metrics)
+        _out.print(f"wrote {out}/ ({', '.join(run_files(fmt))})", soft_wrap=True)
+        _out.print(_summary_line(result.metrics), highlight=False, soft_wrap=True)
 
 
 @app.command()
@@ -163,7 +167,7 @@ def tune(
     from .runner import run_files, tuning_to_directory
     from ..runs.tuning import tune as search
 
-    with guarded():
+    with guarded() as written:
         overrides = dict(parse_override(item) for item in set_)
         metric, value = parse_override(target) if "=" in target else (target, None)
         if isinstance(value, bool) or not isinstance(value, (int, float)):
@@ -190,11 +194,13 @@ def tune(
                     final["steps"].phase(what)
 
             found, result = tuning_to_directory(searched, out, progress=final_run, fmt=fmt, phase=phase)
-    _print_warnings(result.metrics)
-    runs = len(found.evaluations)
-    _out.print(f"{vary} = {found.value:.6g} gives {metric} = {found.achieved:.6g} (target {found.target:g}; "
-               f"{found.verdict}) after {runs} run{'s' if runs > 1 else ''}", highlight=False, soft_wrap=True)
-    _out.print(f"wrote {out}/ (tune.json, tune.png, and the tuned run: {', '.join(run_files(fmt))})", soft_wrap=True)
+        written.append(out)
+        _print_warnings(result.metrics)
+        runs = len(found.evaluations)
+        _out.print(f"{vary} = {found.value:.6g} gives {metric} = {found.achieved:.6g} (target {found.target:g}; "
+                   f"{found.verdict}) after {runs} run{'s' if runs > 1 else ''}", highlight=False, soft_wrap=True)
+        _out.print(f"wrote {out}/ (tune.json, tune.png, and the tuned run: {', '.join(run_files(fmt))})",
+                   soft_wrap=True)
 
 
 @app.command()
@@ -207,7 +213,7 @@ def reproduce(
     from ..studies.common import reproduce as run_studies
 
     names = list(STUDIES) if study is None else [study]
-    with guarded():
+    with guarded() as written:
         for name in names:
             if name not in STUDIES:
                 raise DtclabInputError("study", f"unknown study {name!r}; allowed: {', '.join(STUDIES)}")
@@ -215,11 +221,12 @@ def reproduce(
             steps = {name: Steps(bar, name, STUDIES[name].n_runs(), "tables and figures") for name in names}
             run_studies({name: STUDIES[name] for name in names}, out,
                         progress=lambda name, done, total: steps[name].progress(done, total))
-    for name in names:
-        text = (out / name / "table.md").read_text(encoding="utf-8")
-        header, rows = first_table(text)
-        print_table(text.splitlines()[0].lstrip("# "), header, rows)
-        _out.print(f"wrote {out / name}/ — details in {out / name / 'table.md'}\n", soft_wrap=True)
+        written.extend(out / name for name in names)
+        for name in names:
+            text = (out / name / "table.md").read_text(encoding="utf-8")
+            header, rows = first_table(text)
+            print_table(text.splitlines()[0].lstrip("# "), header, rows)
+            _out.print(f"wrote {out / name}/ — details in {out / name / 'table.md'}\n", soft_wrap=True)
 
 
 def _sweep_interrupted(state: dict, out: Path) -> Callable[[Interrupted], str]:
@@ -255,7 +262,8 @@ def sweep(
 
         spec = load_sweep(sweep_file)
         path = run_sweep(spec, out, workers=workers, scheduler=scheduler, start=start, progress=progress)
-    _out.print(f"wrote {path} ({len(spec.points)} points; swept: {', '.join(spec.swept_keys)})", soft_wrap=True)
+        bar.stop()
+        _out.print(f"wrote {path} ({len(spec.points)} points; swept: {', '.join(spec.swept_keys)})", soft_wrap=True)
 
 
 @app.command()
@@ -263,9 +271,10 @@ def report(directory: Path = typer.Argument(..., help="A run, tune, reproduce or
     """Write DIRECTORY/report.html: one self-contained page with figures, tables and scenarios."""
     from .report import write_report
 
-    with guarded():
+    with guarded() as written:
         path = write_report(directory)
-    _out.print(f"wrote {path}", soft_wrap=True)
+        written.append(path)
+        _out.print(f"wrote {path}", soft_wrap=True)
 
 
 @app.command()
@@ -303,24 +312,20 @@ def markdown_lines(header: list[str], rows: list[list[str]]) -> list[str]:
     return [line(header), "| " + " | ".join("-" * w for w in widths) + " |", *(line(r) for r in rows)]
 
 
-def _words(text: str) -> int:
-    return max((len(w) for w in str(text).split()), default=0)
-
-
 def print_table(title: str, header: list[str], rows: list[list[str]]) -> None:
-    """Print a table: on a terminal as a rich table where every word fits whole in its column,
-    as one wrapped paragraph per row where the terminal is too narrow for that; elsewhere (a pipe,
-    a file, a CI log) as a plain, padded Markdown table with every number in full."""
+    """Print a table: on a terminal as a rich table where it fits without wrapping a cell, else as
+    one word-wrapped paragraph per row; elsewhere (a pipe, a file, a CI log) as a plain, padded
+    Markdown table. Every word and number stays whole."""
     if not _out.is_terminal:
         _out.print(f"{title}\n", soft_wrap=True, highlight=False)
         for ln in markdown_lines(header, rows):
             _out.print(ln, soft_wrap=True, highlight=False)
         return
-    mins = [max(_words(c) for c in [h, *(r[j] for r in rows if j < len(r))]) for j, h in enumerate(header)]
-    if sum(mins) + 3 * len(mins) + 1 <= _out.width:
+    widths = [max(len(str(c)) for c in [h, *(r[j] for r in rows if j < len(r))]) for j, h in enumerate(header)]
+    if sum(widths) + 3 * len(widths) + 1 <= _out.width:
         table = Table(title=title, title_style="bold")
-        for head, width in zip(header, mins):
-            table.add_column(head, min_width=width, overflow="fold")
+        for head in header:
+            table.add_column(head, no_wrap=True)
         for row in rows:
             table.add_row(*row)
         _out.print(table)
@@ -349,6 +354,8 @@ def main() -> None:
             signum = cause.signum if isinstance(cause, Interrupted) else signal.SIGINT
             _err.print(_nothing_written(Interrupted(signum)), soft_wrap=True)
             sys.exit(128 + signum)
+    for s in STOP_SIGNALS:  # the command is done: a signal now only races with the exit; it changes nothing
+        signal.signal(s, signal.SIG_IGN)
     sys.exit(code if isinstance(code, int) else 0)
 
 

@@ -116,7 +116,7 @@ def _json(path: Path, fields: "dict[str, type | tuple]" = {}) -> dict:
         if name not in data:
             raise _damaged(path, f"has no {name!r}")
         if isinstance(data[name], bool) or not isinstance(data[name], kind):
-            raise _damaged(path, f"has a {type(data[name]).__name__} for {name!r}")
+            raise _damaged(path, f"has a value of the wrong type for {name!r} ({data[name]!r:.40})")
     return data
 
 
@@ -130,6 +130,7 @@ def _toml_text(path: Path) -> str:
 
 
 _NUMBER = (int, float)
+_METRIC_FIELDS = {k: (int, float, type(None)) for k in METRIC_KEYS}
 _TUNE_FIELDS = {"key": str, "metric": str, "target": _NUMBER, "tolerance": _NUMBER, "rtol": _NUMBER,
                 "value": _NUMBER, "achieved": _NUMBER, "verdict": str, "evaluations": list}
 
@@ -137,7 +138,7 @@ _TUNE_FIELDS = {"key": str, "metric": str, "target": _NUMBER, "tolerance": _NUMB
 # -- run -----------------------------------------------------------------------------------------
 
 def _run_body(d: Path) -> str:
-    metrics = _json(d / "metrics.json")
+    metrics = _json(d / "metrics.json", _METRIC_FIELDS)
     rows = [[k, metrics.get(k), UNITS.get(k, "")] for k in METRIC_KEYS if k in metrics]
     parts = ["<h2>Metrics</h2>", _table(["metric", "value", "unit"], rows)]
     warnings = metrics.get("warnings")

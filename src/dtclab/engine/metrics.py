@@ -38,7 +38,12 @@ import math
 import numba
 import numpy as np
 
-from .trajectory import GAUSS_W, GAUSS_X, gauss_nodes
+from ..common.errors import DtclabRunError
+from .trajectory import GAUSS_W, GAUSS_X, gauss_nodes, sub_intervals
+
+#: Most quadrature nodes the metrics of one run may use (memory guard: about 100 bytes each, so
+#: ~2 GB; a 1e6-period run at 1300 rpm needs ~3e6).
+MAX_QUADRATURE_NODES = 20_000_000
 
 _POPCOUNT = np.array([0, 1, 1, 2, 1, 2, 2, 3], dtype=np.int64)
 
@@ -232,6 +237,12 @@ def compute_metrics(m, seg: np.ndarray, t_a: float, t_b: float, flux_ref: float,
     ref_times, ref_values : ndarray
         Piecewise-constant torque reference: value ``ref_values[i]`` from ``ref_times[i]`` [s, N·m].
     """
+    n = sub_intervals(m, seg, t_a, t_b) * GAUSS_X.size
+    if n > MAX_QUADRATURE_NODES:
+        fastest = float(np.max(np.abs(seg["omega_e"]))) if seg.size else 0.0
+        raise DtclabRunError(f"the metrics window [{t_a:g}, {t_b:g}] s needs {n:.3g} quadrature nodes (the electrical "
+                             f"speed reaches {fastest:.4g} rad/s); allowed: at most {MAX_QUADRATURE_NODES:.0e} — raise "
+                             "operation.settle to shorten the window, or lower the speed")
     t, w, psi_s, flux, torque, i_s = gauss_nodes(m, seg, t_a, t_b, GAUSS_X, GAUSS_W)
     t_ref = reference_at(ref_times, ref_values, t)
     comm = window_commutations(seg, t_a, t_b)

@@ -90,7 +90,7 @@ class Result:
         if outside.any():
             i = int(np.argmax(outside))
             raise DtclabInputError("times", f"must lie inside the run, 0 <= t <= {end:.9g} s (the end of its last "
-                                   f"period); got {t[i]!r} at index {i}")
+                                   f"period); got {t[i].item()!r} at index {i}")
         return t
 
     def state_at(self, times: "np.ndarray | list[float]"):

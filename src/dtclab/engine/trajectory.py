@@ -76,6 +76,24 @@ def _spectral_bound(m, omega_e: float) -> float:
 
 
 @numba.njit(cache=True)
+def sub_intervals(m, seg, t_a: float, t_b: float) -> int:
+    """Quadrature sub-intervals on ``[t_a, t_b]`` (:func:`gauss_nodes` puts its nodes on each):
+    every segment split until ``ρ·h <= 0.25``."""
+    w_key = np.nan
+    hmax = 0.0
+    count = 0
+    for i in range(seg.shape[0]):
+        lo = max(seg[i].t, t_a)
+        hi = min(seg[i].t + seg[i].dt, t_b)
+        if hi > lo:
+            if seg[i].omega_e != w_key:
+                w_key = seg[i].omega_e
+                hmax = _H_RHO / _spectral_bound(m, w_key)
+            count += int(np.ceil((hi - lo) / hmax))
+    return count
+
+
+@numba.njit(cache=True)
 def gauss_nodes(m, seg, t_a: float, t_b: float, gx, gw):
     """Quadrature nodes on ``[t_a, t_b]``: ``Σ w f(t)`` ≈ ``∫ f dt`` for smooth f of the state.
 
@@ -86,17 +104,7 @@ def gauss_nodes(m, seg, t_a: float, t_b: float, gx, gw):
     """
     nseg = seg.shape[0]
     nq = gx.shape[0]
-    w_key = np.nan
-    hmax = 0.0
-    count = 0
-    for i in range(nseg):
-        lo = max(seg[i].t, t_a)
-        hi = min(seg[i].t + seg[i].dt, t_b)
-        if hi > lo:
-            if seg[i].omega_e != w_key:
-                w_key = seg[i].omega_e
-                hmax = _H_RHO / _spectral_bound(m, w_key)
-            count += int(np.ceil((hi - lo) / hmax))
+    count = sub_intervals(m, seg, t_a, t_b)
     tn = np.empty(count * nq)
     wn = np.empty(count * nq)
     ps = np.empty(count * nq, np.complex128)

@@ -1,0 +1,140 @@
+"""A run that diverges stops with a named error; an operating point out of reach warns (issue #9,
+rows 4 and 15)."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+import dtclab
+from _cli import SHORT, invoke, tree
+from dtclab.common.records import PLANT_STATE_DTYPE
+from dtclab.control.builtin import BuiltinController, control_params
+from dtclab.engine.health import divergence_error
+from dtclab.engine.loop import RUNAWAY_SPEED, plant_state_ok_at
+from dtclab.engine.simulation import initial_state
+from dtclab.input.sweepspec import load_sweep
+from dtclab.runs.store import _LAYOUT
+from dtclab.runs.sweep import run_sweep
+
+QUICK = {"operation.duration": 0.02, "operation.settle": 0.01, "output.dt": 0.0}
+
+
+# -- row 4: a runaway shaft -------------------------------------------------------------------------
+
+@pytest.mark.parametrize("extra", [[], ["--set", "machine.J=1e-8"]])
+def test_a_runaway_is_one_line_exit_1_and_writes_nothing(tmp_path, extra):
+    before = tree(tmp_path)
+    code, _, err = invoke("run", *SHORT, "--set", "operation.mechanics=true", "--set", "operation.load_torque=-1e7",
+                          *extra, "--out", tmp_path / "D")
+    assert code == 1 and len(err) == 1, err
+    assert err[0].startswith("error: the run diverged at t = 0.000133 s (end of period 0): the shaft ran away")
+    assert "operation.load_torque = -1e+07 N·m" in err[0]
+    assert tree(tmp_path) == before
+
+
+def test_the_runaway_is_named_at_the_period_newtons_law_gives():
+    """J dω/dt = T_e − T_L − Bω with T_L = −1e5 N·m and J = 1 kg·m²: the shaft crosses 1e5 rpm at
+    t* = (ω_max − ω₀)/((−T_L + T_e − Bω)/J); the electromagnetic torque cannot exceed ~100 N·m
+    (the pull-out torque at 0.65 Wb is 97 N·m; 200 N·m is allowed here) and friction adds at most
+    B·ω_max = 52 N·m, so t* is known to ±0.3 %: the error must name the period that contains it."""
+    sc = dtclab.load_scenario(None, {**QUICK, "operation.duration": 0.2, "operation.settle": 0.1,
+                                     "operation.mechanics": True, "operation.load_torque": -1e5, "machine.J": 1.0})
+    J, B, w0 = 1.0, sc.plant_machine().B, 1300.0 * 2 * math.pi / 60
+    t_fast = (RUNAWAY_SPEED - w0) / ((1e5 + 200.0) / J)
+    t_slow = (RUNAWAY_SPEED - w0) / ((1e5 - 200.0 - B * RUNAWAY_SPEED) / J)
+    ts = sc.control.ts
+    with pytest.raises(dtclab.DtclabRunError) as err:
+        dtclab.simulate(sc)
+    k = int(err.value.message.split("(end of period ")[1].split(")")[0])
+    assert k * ts <= t_slow and (k + 1) * ts >= t_fast, (k, t_fast / ts, t_slow / ts)
+    # the plain-Python loop (a built-in controller through the protocol) stops at the same period
+    ctrl = BuiltinController(control_params(sc.resolved(), initial_state(sc.resolved())[0]), sc.resolved().sample_times)
+    with pytest.raises(dtclab.DtclabRunError, match=f"end of period {k}\\)"):
+        dtclab.simulate(sc, controller=ctrl)
+
+
+def test_the_state_check_catches_nan_inf_and_speed():
+    pst = np.zeros(1, PLANT_STATE_DTYPE)
+    pst[0]["psi_s"] = 0.6 + 0.1j
+    pst[0]["omega_m"] = RUNAWAY_SPEED
+    assert plant_state_ok_at(pst)
+    for field, value in (("psi_s", complex(math.nan, 0)), ("psi_r", complex(0, math.inf)), ("omega_m", math.nan),
+                         ("omega_m", -1.0001 * RUNAWAY_SPEED), ("psi_r", complex(1e200, 0))):
+        bad = pst.copy()
+        bad[0][field] = value
+        assert not plant_state_ok_at(bad), (field, value)
+    sc = dtclab.load_scenario(None, QUICK)
+    bad = pst.copy()
+    bad[0]["psi_s"] = complex(math.nan, 0)
+    text = str(divergence_error(sc, bad[0], 41))
+    assert "t = 0.005586 s (end of period 41)" in text and "no longer finite" in text and "controller" in text
+
+
+def test_a_long_window_at_high_electrical_speed_is_refused_before_allocating():
+    sc = dtclab.load_scenario(None, {"operation.speed_rpm": 1e5, "machine.pp": 50, "control.ts": 0.01,
+                                     "operation.duration": 1e4, "operation.settle": 0.0, "output.dt": 0.0,
+                                     "operation.initial": "zero"})
+    with pytest.raises(dtclab.DtclabRunError, match="quadrature nodes"):
+        dtclab.simulate(sc)
+
+
+# -- row 15: operating points out of reach ------------------------------------------------------------
+
+def _warnings(**overrides) -> list[str]:
+    return dtclab.simulate(dtclab.load_scenario(None, {**QUICK, **overrides})).metrics["warnings"]
+
+
+def test_the_default_and_the_papers_operating_points_give_no_warning():
+    assert _warnings() == []
+    assert _warnings(**{"control.kind": "predictive", "operation.speed_rpm": 100.0}) == []
+    assert _warnings(**{"machine.preset": "shyu2010-4kW", "control.kind": "shyu", "control.delay": 0,
+                        "operation.torque_ref": 20.0, "operation.speed_rpm": 500.0, "inverter.vdc": 311.0}) == []
+
+
+def test_the_voltage_limit_is_the_six_step_fundamental():
+    """|u_s| >= ω₁|ψ_s| − Rs|i_s| >= ω_e ψ* − Rs|i_s| when motoring: at a speed where the back-EMF
+    ω_e ψ* alone is 10 % above 2/π·Vdc (the Rs drop is ~5 V here) the drive must warn; at 10 %
+    below (plus the slip, < 1 % of ω_e at 10 N·m) it must not."""
+    limit = 2 / math.pi * 540.0
+    rpm_at = lambda factor: factor * limit / 0.65 / 2 * 60 / (2 * math.pi)  # noqa: E731
+    above = _warnings(**{"operation.speed_rpm": rpm_at(1.1)})
+    assert any("needs a stator voltage" in w and f"{limit:.4g} V" in w for w in above), above
+    below = _warnings(**{"operation.speed_rpm": rpm_at(0.9)})
+    assert not any("needs a stator voltage" in w for w in below), below
+
+
+@pytest.mark.parametrize("setting, fragments", [
+    ("control.flux_ref=100", ["needs a stator voltage", "mean torque", "mean stator flux"]),
+    ("operation.speed_rpm=99999", ["needs a stator voltage of 1.36"]),  # ω_e·ψ* = 1.3613e4 V
+    ("inverter.vdc=1e5", ["mean torque", "far from T* = 10 N·m", "mean stator flux"]),
+])
+def test_an_unreachable_operating_point_warns_and_records_it(tmp_path, setting, fragments):
+    code, out, err = invoke("run", *SHORT, "--set", setting, "--out", tmp_path / "D")
+    assert code == 0
+    warned = [ln for ln in err if ln.startswith("warning: ")]
+    assert warned and len(warned) == len(err), err
+    recorded = json.loads((tmp_path / "D" / "metrics.json").read_text())["warnings"]
+    assert [f"warning: {w}" for w in recorded] == warned
+    for f in fragments:
+        assert any(f in w for w in recorded), (f, recorded)
+
+
+def test_warnings_leave_sweeps_and_reports_working(tmp_path):
+    sweep = load_sweep({"base": {"operation": {"duration": 0.02, "settle": 0.01}},
+                        "axes": {"inverter.vdc": [540.0, 1e5]}})
+    path = run_sweep(sweep, tmp_path / "S", workers=0)
+    import pyarrow.parquet as pq
+
+    from dtclab.engine.metrics import METRIC_KEYS
+
+    assert pq.read_table(path).column_names == ["point", "inverter.vdc", *METRIC_KEYS, "wall_s"]
+    assert "warnings" not in _LAYOUT
+    code, _, err = invoke("run", *SHORT, "--set", "inverter.vdc=1e5", "--out", tmp_path / "D")
+    from dtclab.edge.report import render_report
+
+    _, page = render_report(tmp_path / "D")
+    assert "<h3>Warnings</h3>" in page and "far from T*" in page

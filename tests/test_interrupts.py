@@ -1,0 +1,138 @@
+"""SIGINT and SIGTERM at random instants (issue #9, rows 6 and 16): every command leaves either its
+previous result or the whole new one — never a mix, never a staging directory — prints one line
+and exits 130 (SIGINT) or 143 (SIGTERM).
+
+The instants are drawn (fixed seed) from the moment the command has started its work (its staging
+directory, or the sweep's lock, exists) to a little after it would have finished, so that they
+fall in the computing, in the writing of the files and, for some, after the end.
+"""
+
+from __future__ import annotations
+
+import json
+import random
+import shutil
+import signal
+import sqlite3
+import subprocess
+import sys
+import time
+import tomllib
+from pathlib import Path
+
+import pytest
+
+from _cli import SHORT, invoke, leftovers, tree
+from dtclab.common.outdir import MARKER
+
+RNG = random.Random(9)
+#: A run of the default scenario with dense output: ~0.5 s of computing and writing after its start.
+NEW_RUN = ["--set", "operation.duration=0.3", "--set", "operation.speed_rpm=700"]
+
+
+def _start(args: list, ready) -> subprocess.Popen:
+    """Start ``python -m dtclab ARGS`` and return once ``ready()`` holds (the command is at work)."""
+    proc = subprocess.Popen([sys.executable, "-m", "dtclab", *map(str, args)], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 60
+    while not ready() and proc.poll() is None:
+        assert time.time() < deadline, "the command never started its work"
+        time.sleep(0.002)
+    return proc
+
+
+def _signal_at(proc: subprocess.Popen, delay: float, signum: int) -> tuple[int, list[str]]:
+    time.sleep(delay)
+    if proc.poll() is None:
+        proc.send_signal(signum)
+    _, err = proc.communicate(timeout=120)
+    return proc.returncode, [ln for ln in err.splitlines() if ln.strip()]
+
+
+def _staged(parent: Path, prefix: str):
+    return lambda: any(p.name.startswith(prefix) and p.name.endswith(".partial") for p in parent.iterdir())
+
+
+def _check_interrupted(code: int, err: list[str], signum: int, written: bool) -> None:
+    assert code == 128 + signum, (code, err)
+    assert len(err) == 1, err
+    if written:
+        assert err[0].startswith("interrupted after ") and "written whole" in err[0], err
+    else:
+        assert err[0] == "interrupted: nothing written", err
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM, signal.SIGINT, signal.SIGTERM])
+def test_run_interrupted_anywhere_leaves_the_previous_result_or_the_new_one(tmp_path, signum):
+    d = tmp_path / "D"
+    code, _, err = invoke("run", *SHORT, "--out", d)
+    assert code == 0, err
+    previous = tree(d)
+    proc = _start(["run", *NEW_RUN, "--out", d], _staged(tmp_path, ".D."))
+    code, err = _signal_at(proc, RNG.uniform(0.0, 1.6), signum)
+    assert leftovers(tmp_path) == []
+    now = tree(d)
+    if now == previous:
+        _check_interrupted(code, err, signum, written=False)
+        return
+    # the whole new result: exactly the files its manifest lists, and the new scenario
+    manifest = json.loads((d / MARKER).read_text())
+    assert set(now) == {MARKER, *manifest["files"]} == {MARKER, "metrics.json", "scenario.toml", "waveforms.npz",
+                                                       "torque.png"}
+    assert tomllib.loads((d / "scenario.toml").read_text())["operation"]["speed_rpm"] == 700.0
+    assert json.loads((d / "metrics.json").read_text())["ripple_factor"] > 0
+    if code != 0:
+        _check_interrupted(code, err, signum, written=True)
+
+
+def test_tune_interrupted_by_sigterm_writes_nothing(tmp_path):
+    d = tmp_path / "T"
+    proc = _start(["tune", *SHORT, "--vary", "control.torque_band", "--range", "0.5", "3", "--target",
+                   "switching_frequency_hz=400", "--rtol", "1e-6", "--out", d], _staged(tmp_path, ".T."))
+    code, err = _signal_at(proc, 0.3, signal.SIGTERM)
+    _check_interrupted(code, err, signal.SIGTERM, written=False)
+    assert not d.exists() and tree(tmp_path) == {}
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_reproduce_interrupted_leaves_every_previous_study(tmp_path, reproduced, signum):
+    src, _ = reproduced
+    out = tmp_path / "out"
+    for name in ("kaboli2008", "shyu2010"):
+        shutil.copytree(src / name, out / name)
+    previous = tree(out)
+    proc = _start(["reproduce", "--out", out], _staged(out, ".stage."))
+    code, err = _signal_at(proc, RNG.uniform(0.0, 2.0), signum)
+    assert tree(out) == previous  # both studies as they were (the whole reproduce takes longer)
+    assert leftovers(tmp_path) == []
+    _check_interrupted(code, err, signum, written=False)
+
+
+def _committed(db: Path) -> int:
+    with sqlite3.connect(db, timeout=5.0) as c:
+        return c.execute("SELECT COUNT(*) FROM points").fetchone()[0]
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_sweep_interrupted_keeps_whole_points_and_says_how_many(tmp_path, signum):
+    n = 24
+    sweep_file = tmp_path / "s.toml"
+    sweep_file.write_text("[base]\noperation.duration = 0.5\noperation.settle = 0.1\n"
+                          f'[axes]\n"operation.speed_rpm" = {[100.0 + 50 * i for i in range(n)]}\n')
+    out = tmp_path / "out"
+    proc = _start(["sweep", sweep_file, "--workers", "1", "--out", out], lambda: (out / ".lock").exists())
+    code, err = _signal_at(proc, RNG.uniform(0.0, 1.5), signum)
+    assert leftovers(tmp_path) == []
+    if code == 0:  # finished first: the whole table
+        import pyarrow.parquet as pq
+
+        assert sorted(pq.read_table(out / "results.parquet").column("point").to_pylist()) == list(range(n))
+        return
+    assert code == 128 + signum and len(err) == 1, (code, err)
+    assert not (out / "results.parquet").exists()
+    if (out / "store.sqlite").exists():
+        stored = _committed(out / "store.sqlite")
+        assert err[0] == (f"interrupted: {stored} of {n} points stored in {out}; run the same command again to "
+                          "compute the rest")
+    else:
+        assert err[0].startswith("interrupted before computing began: nothing written")
