@@ -74,6 +74,24 @@ def test_the_state_check_catches_nan_inf_and_speed():
     assert "t = 0.005586 s (end of period 41)" in text and "no longer finite" in text and "controller" in text
 
 
+def test_the_first_period_that_ended_non_finite_is_found_in_the_segments():
+    from dtclab.common.records import SEGMENT_DTYPE
+    from dtclab.engine.health import first_bad_period
+
+    ts = 1e-4
+    seg = np.zeros(7, SEGMENT_DTYPE)
+    seg["t"] = [0.0, 1e-4, 1.4e-4, 2e-4, 3e-4, 3.5e-4, 4e-4]  # periods 0, 1, 1, 2, 3, 3, 4
+    seg["psi_s"] = 0.6
+    assert first_bad_period(seg, ts) == 4  # none recorded: the last segment's period
+    at_edge = seg.copy()
+    at_edge["psi_r"][3:] = complex(math.nan, 0)  # period 2 starts non-finite: period 1 ended so
+    assert first_bad_period(at_edge, ts) == 1
+    inside = seg.copy()
+    inside["psi_s"][5:] = math.inf  # a mid-period segment starts non-finite: its own period
+    assert first_bad_period(inside, ts) == 3
+    assert first_bad_period(at_edge, ts, k0=2) == 2  # searched from a chunk's first period
+
+
 def test_a_long_window_at_high_electrical_speed_is_refused_before_allocating():
     sc = dtclab.load_scenario(None, {"operation.speed_rpm": 1e5, "machine.pp": 50, "control.ts": 0.01,
                                      "operation.duration": 1e4, "operation.settle": 0.0, "output.dt": 0.0,

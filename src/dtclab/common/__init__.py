@@ -2,5 +2,7 @@
 of the compiled engine and controllers, and whole-or-nothing result files and directories.
 
 Modules: ``errors`` (DtclabInputError, DtclabRunError), ``records`` (numpy structured dtypes the
-kernels read and write), ``outdir`` (atomic files and directories, the ``.dtclab`` marker).
+kernels read and write), ``outdir`` (atomic files and directories, the ``.dtclab`` manifest: who
+may replace what), ``interrupts`` (SIGINT / SIGTERM as an exception; held back while a result is
+published).
 """

@@ -9,6 +9,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Callable, Optional
 
+from ..common.errors import DtclabInputError
 from ..common.outdir import atomic_directory, write_json
 from ..figures.plots import torque_figure, tune_figure
 from ..engine.result import WAVEFORM_FORMATS, Result
@@ -44,8 +45,6 @@ def write_run(result: Result, directory: Path, fmt: str = "npz", phase: Optional
 
 
 def _check_format(fmt: str) -> None:
-    from ..common.errors import DtclabInputError
-
     if fmt not in WAVEFORM_FORMATS:
         raise DtclabInputError("--format", f"must be one of {', '.join(WAVEFORM_FORMATS)}, got {fmt!r}")
 

@@ -4,6 +4,7 @@ from it.
 Modules: ``loop`` (the compiled period loop of DESIGN.md §2), ``simulation`` (the ``simulate``
 façade: scenario → plant, inverter, controller → loop → result), ``trajectory`` (evaluating the
 recorded solution: dense output, quadrature nodes), ``metrics``, ``result`` (``Result``,
-``Waveforms``), ``openloop`` (``simulate_voltage``). Imports :mod:`dtclab.common`,
+``Waveforms``), ``openloop`` (``simulate_voltage``), ``health`` (divergence errors, warnings for
+an operating point out of reach). Imports :mod:`dtclab.common`,
 :mod:`dtclab.model`, :mod:`dtclab.control` and :mod:`dtclab.input`.
 """

@@ -1,9 +1,11 @@
 """Can a run's outcome be trusted? Divergence stops it; an unreachable operating point warns.
 
-* **Divergence** — the compiled loop checks the plant state after every period
-  (:func:`dtclab.engine.loop.plant_state_ok`: finite fluxes, speed within ±1e5 rpm, the range a
-  scenario may give) and stops at the first period that fails; :func:`divergence_error` says
-  when, in which period, and the likely cause. (Without the check, a runaway shaft sends the
+* **Divergence** — the compiled loop checks the speed after every period (within ±1e5 rpm, the
+  range a scenario may give; one comparison) and stops at the first period beyond it; the whole
+  state (:func:`dtclab.engine.loop.plant_state_ok`: finite fluxes too) is checked after every
+  chunk of periods, and the first period that ended non-finite found in the recorded segments
+  (:func:`first_bad_period`). :func:`divergence_error` says when, in which period, and the
+  likely cause. (Without the check, a runaway shaft sends the
   electrical speed, and with it the quadrature nodes the metrics need, beyond any memory.)
 * **An operating point the drive does not reach** — :func:`operating_point_warnings` gives one
   line for each of these (thresholds stated, chosen so that the reproduced studies and the example
@@ -20,6 +22,8 @@
 from __future__ import annotations
 
 import math
+
+import numpy as np
 
 from ..common.errors import DtclabInputError, DtclabRunError
 from ..model.machine import rpm_to_rad_s
@@ -51,6 +55,17 @@ def divergence_error(sc, p, k: int) -> DtclabRunError:
         cause = ("the plant state is no longer finite; likely cause: the controller's plan (a non-finite duration "
                  "or vector) — at constant speed the machine itself is stable")
     return DtclabRunError(f"the run diverged {when}: {cause}; nothing was computed from it")
+
+
+def first_bad_period(seg: np.ndarray, ts: float, k0: int = 0) -> int:
+    """The period whose end state was the first non-finite one, from the recorded segments (each
+    holds its start state), at or after period ``k0``; the last period when none is recorded."""
+    start = seg["t"] >= k0 * ts
+    bad = start & ~(np.isfinite(seg["psi_s"]) & np.isfinite(seg["psi_r"]))
+    if not bad.any():
+        return int(math.floor(seg["t"][-1] / ts + 1e-9)) if seg.size else k0
+    t = float(seg["t"][int(np.argmax(bad))])  # this segment starts with a non-finite state
+    return max(int(math.floor(t / ts + 1e-9)) - (1 if abs(t / ts - round(t / ts)) < 1e-9 else 0), k0)
 
 
 def _voltage_needed(plant, psi: float, torque: float, omega_e: float) -> float:

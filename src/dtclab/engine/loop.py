@@ -61,7 +61,7 @@ RUNAWAY_SPEED = 1e5 * 2.0 * math.pi / 60.0
 @numba.njit(cache=True, inline="always")
 def plant_state_ok(p) -> bool:
     """False once the plant state is not finite (NaN compares false) or the speed is beyond
-    :data:`RUNAWAY_SPEED`: the run has diverged. One comparison chain per period."""
+    :data:`RUNAWAY_SPEED`: the run has diverged."""
     x = p.psi_s.real * p.psi_s.real + p.psi_s.imag * p.psi_s.imag + p.psi_r.real * p.psi_r.real \
         + p.psi_r.imag * p.psi_r.imag
     return x < math.inf and abs(p.omega_m) <= RUNAWAY_SPEED
@@ -138,8 +138,12 @@ def run_builtin(k_start: int, k_end: int, m, mech, sens, vdc: float, ts: float, 
     """Periods ``k_start … k_end − 1`` with a built-in controller: the period loop of DESIGN.md §2.
 
     ``cstate``, ``samples``, ``pst`` are one-record arrays; ``plans`` has one record per period
-    plus one (a delayed decision writes ahead); ``log`` one row per period. Returns -1, or the
-    period after which the plant state diverged (:func:`plant_state_ok`; the loop stops there).
+    plus one (a delayed decision writes ahead); ``log`` one row per period.
+
+    Returns -1, or the period after which the shaft ran away (beyond :data:`RUNAWAY_SPEED`, or a
+    NaN speed; the loop stops there) — one comparison per period. A non-finite flux at constant
+    speed harms nothing inside the loop (no index depends on it) and stays non-finite: the caller
+    checks :func:`plant_state_ok` after each call.
     """
     p = pst[0]
     cs = cstate[0]
@@ -156,7 +160,7 @@ def run_builtin(k_start: int, k_end: int, m, mech, sens, vdc: float, ts: float, 
                 take_sample(m, sens, p, smp, j)
             controller_step(cp, cs, k, t_ref, smp, vdc, smp.omega_m, prev, plans[k], plans[k], log[k])
         execute_period(k, m, mech, sens, vdc, ts, delay, smp, plans[k], p, seg, phi_ts, gain, md)
-        if not plant_state_ok(p):
+        if not abs(p.omega_m) <= RUNAWAY_SPEED:
             return k
         if delay == 1:
             controller_step(cp, cs, k, t_ref, smp, vdc, smp.omega_m, prev, plans[k], plans[k + 1], log[k])

@@ -15,7 +15,7 @@ import numpy as np
 
 from ..control.builtin import control_params, new_plans, new_samples
 from ..control.protocol import Controller, Measurement, check_controller, check_plan
-from .health import divergence_error, operating_point_warnings
+from .health import divergence_error, first_bad_period, operating_point_warnings
 from .loop import execute_period_at, plant_state_ok_at, run_builtin, speed_cache, take_samples_at
 from ..model.machine import rpm_to_rad_s
 from ..model.mechanics import MechanicalParams
@@ -103,6 +103,8 @@ def _run_compiled(run: _Run, progress: Optional[ProgressFn]) -> None:
         k1 = min(k0 + CHUNK_PERIODS, run.n)
         bad = run_builtin(k0, k1, run.m, run.mech, run.sens, run.vdc, run.ts, run.delay, run.ref_times,
                           run.ref_values, cp, cstate, run.samples, run.plans, run.pst, run.seg, run.log)
+        if bad < 0 and not plant_state_ok_at(run.pst):
+            bad = first_bad_period(run.seg[: run.pst[0]["n_segments"]], run.ts, k0)
         if bad >= 0:
             raise divergence_error(run.sc, run.pst[0], bad)
         if progress is not None:

@@ -1,7 +1,8 @@
 """What users write: scenario and sweep files, their schema and one-line validation errors.
 
 Modules: ``scenario`` (the scenario schema, TOML, ``--set`` overrides), ``sweepspec`` (sweep
-files: ``[base]`` + ``[axes]`` or ``[[points]]``). Imports :mod:`dtclab.common` and
+files: ``[base]`` + ``[axes]`` or ``[[points]]``), ``checks`` (numbers given straight to library
+functions, checked like scenario values). Imports :mod:`dtclab.common` and
 :mod:`dtclab.model`.
 """
 
