@@ -55,6 +55,11 @@ def _staged(parent: Path, prefix: str):
 
 def _check_interrupted(code: int, err: list[str], signum: int, written: bool) -> None:
     assert code == 128 + signum, (code, err)
+    if err and err[0].startswith("Exception ignored on calling ctypes callback function"):
+        # the signal landed while numba was compiling (a cache not warm yet): Python reports the
+        # exception the compiler's callback dropped, and the command raises it again at its next step
+        assert "Interrupted" in "\n".join(err), err
+        err = err[-1:]
     assert len(err) == 1, err
     if written:
         assert err[0].startswith("interrupted after ") and "written whole" in err[0], err
@@ -136,3 +141,46 @@ def test_sweep_interrupted_keeps_whole_points_and_says_how_many(tmp_path, signum
                           "compute the rest")
     else:
         assert err[0].startswith("interrupted before computing began: nothing written")
+
+
+# -- the two windows a random instant rarely hits, made deterministic -------------------------------
+
+def test_a_signal_during_the_swap_waits_until_the_new_result_is_in_place(tmp_path, monkeypatch):
+    from dtclab.common import outdir
+    from dtclab.common.errors import Interrupted
+    from dtclab.common.interrupts import stop_signals_raise
+
+    target = tmp_path / "D"
+    with outdir.atomic_directory(target, "run") as stage:
+        (stage / "a.txt").write_text("old")
+    real_rename = Path.rename
+
+    def rename_then_signal(self, dest):
+        out = real_rename(self, dest)
+        if self == target:  # between moving the old result aside and moving the new one in
+            signal.raise_signal(signal.SIGTERM)
+        return out
+
+    monkeypatch.setattr(Path, "rename", rename_then_signal)
+    with stop_signals_raise(), pytest.raises(Interrupted) as stop:
+        with outdir.atomic_directory(target, "run") as stage:
+            (stage / "a.txt").write_text("new")
+    assert stop.value.signum == signal.SIGTERM and stop.value.written == [target]
+    assert (target / "a.txt").read_text() == "new" and leftovers(tmp_path) == []
+
+
+def test_an_interrupt_whose_exception_was_dropped_still_ends_the_command(capsys):
+    import typer
+
+    from dtclab.common.errors import Interrupted
+    from dtclab.edge import cli
+
+    with pytest.raises(typer.Exit) as stop:
+        with cli.guarded() as cmd:
+            try:
+                signal.raise_signal(signal.SIGINT)
+            except Interrupted:
+                pass  # dropped, as a callback from C code (numba's compiler) drops it
+            cmd.written.append("out/run")
+    assert stop.value.exit_code == 130
+    assert capsys.readouterr().err.strip() == "interrupted after out/run had been written whole"

@@ -31,21 +31,41 @@ def _main_thread() -> bool:
     return threading.current_thread() is threading.main_thread()
 
 
-def _raise_interrupted(signum, frame) -> None:
-    raise Interrupted(signum)
+class Stops:
+    """The stop signals that arrived while :func:`stop_signals_raise` was active.
+
+    The handler raises at once, wherever Python is; where that is a callback from C whose
+    exceptions are dropped (numba's compiler calls back into Python while it compiles), the
+    exception is lost but the signal stays recorded here, and :meth:`check` — called at every
+    step of a command's progress — raises it again.
+    """
+
+    def __init__(self) -> None:
+        self.pending: list[int] = []
+
+    def handler(self, signum, frame) -> None:
+        self.pending.append(signum)
+        raise Interrupted(signum)
+
+    def check(self) -> None:
+        """Raise :class:`Interrupted` for a signal that arrived (its first exception may have
+        been dropped); nothing when none did."""
+        if self.pending:
+            raise Interrupted(self.pending[0])
 
 
 @contextlib.contextmanager
-def stop_signals_raise() -> Iterator[None]:
+def stop_signals_raise() -> Iterator[Stops]:
     """SIGINT and SIGTERM raise :class:`Interrupted` inside the block (previous handlers after);
     a signal the process was started ignoring (a background job's SIGINT) stays ignored."""
+    stops = Stops()
     if not _main_thread():
-        yield
+        yield stops
         return
-    previous = {s: signal.signal(s, _raise_interrupted) for s in STOP_SIGNALS
+    previous = {s: signal.signal(s, stops.handler) for s in STOP_SIGNALS
                 if signal.getsignal(s) is not signal.SIG_IGN}
     try:
-        yield
+        yield stops
     finally:
         for s, handler in previous.items():
             signal.signal(s, handler)

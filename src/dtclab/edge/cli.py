@@ -63,19 +63,23 @@ def progress_bar() -> Progress:
 
 class Steps:
     """One task of a progress bar: the periods (or runs, or points) done, then — the bar at its
-    end — what is still going on (the metrics, each file written)."""
+    end — what is still going on (the metrics, each file written). Every step is also a point
+    where a stop signal whose first exception was dropped is raised again (``check``)."""
 
-    def __init__(self, bar: Progress, label: str, total: "int | None", after: str) -> None:
-        self.bar, self.label, self.after = bar, label, after
+    def __init__(self, bar: Progress, label: str, total: "int | None", after: str,
+                 check: Callable[[], None] = lambda: None) -> None:
+        self.bar, self.label, self.after, self.check = bar, label, after, check
         self.task = bar.add_task(label, total=total)
 
     def progress(self, done: int, total: int) -> None:
         """Progress callback (done, total); at the end the bar says what follows."""
+        self.check()
         self.bar.update(self.task, completed=done, total=total,
                         description=f"{self.label}: {self.after}" if done >= total else self.label)
 
     def phase(self, what: str) -> None:
         """Say what is being done now."""
+        self.check()
         self.bar.update(self.task, description=f"{self.label}: {what}")
 
 
@@ -91,18 +95,27 @@ def _nothing_written(exc: Interrupted) -> str:
     return "interrupted: nothing written"
 
 
+class Command:
+    """What a command's body tells :func:`guarded`: the results it has ``written`` (so that an
+    interrupt after them says so), and ``check`` (raise a stop signal that arrived)."""
+
+    def __init__(self, check: Callable[[], None]) -> None:
+        self.written: list = []
+        self.check = check
+
+
 @contextlib.contextmanager
-def guarded(interrupted: Callable[[Interrupted], str] = _nothing_written) -> Iterator[list]:
+def guarded(interrupted: Callable[[Interrupted], str] = _nothing_written) -> Iterator[Command]:
     """Run a command's body: bad input is one line and exit 2, a run that cannot finish (or a
     file that cannot be written) one line and exit 1; SIGINT and SIGTERM unwind the body (every
-    staging directory is removed), print ``interrupted(exc)`` and exit 130 or 143.
-
-    Yields a list for the body to append each result to once it is written, so that an interrupt
-    after that (while the summary is printed) says so."""
-    written: list = []
-    with stop_signals_raise():
+    staging directory is removed), print ``interrupted(exc)`` and exit 130 or 143 — also when
+    the signal's exception was dropped on the way and the body ran to its end."""
+    with stop_signals_raise() as stops:
+        cmd = Command(stops.check)
+        written = cmd.written
         try:
-            yield written
+            yield cmd
+            stops.check()
         except (DtclabInputError, DtclabRunError) as exc:
             fail(exc)
         except KeyboardInterrupt as exc:  # Interrupted, or a SIGINT before the handlers were in place
@@ -140,13 +153,14 @@ def run(
     """Simulate one scenario; write metrics.json, scenario.toml, waveforms.npz (or .mat) and torque.png."""
     from .runner import run_files, run_to_directory
 
-    with guarded() as written:
+    with guarded() as cmd:
         overrides = dict(parse_override(item) for item in set_)
         sc = load_scenario(scenario, overrides).resolved()
         with progress_bar() as bar:
-            steps = Steps(bar, f"{sc.control.kind} @ {sc.operation.speed_rpm:g} rpm", sc.n_periods, "computing metrics")
+            steps = Steps(bar, f"{sc.control.kind} @ {sc.operation.speed_rpm:g} rpm", sc.n_periods, "computing metrics",
+                          cmd.check)
             result = run_to_directory(sc, out, progress=steps.progress, fmt=fmt, phase=steps.phase)
-        written.append(out)
+        cmd.written.append(out)
         _print_warnings(result.metrics)
         _out.print(f"wrote {out}/ ({', '.join(run_files(fmt))})", soft_wrap=True)
         _out.print(_summary_line(result.metrics), highlight=False, soft_wrap=True)
@@ -167,7 +181,7 @@ def tune(
     from .runner import run_files, tuning_to_directory
     from ..runs.tuning import tune as search
 
-    with guarded() as written:
+    with guarded() as cmd:
         overrides = dict(parse_override(item) for item in set_)
         metric, value = parse_override(target) if "=" in target else (target, None)
         if isinstance(value, bool) or not isinstance(value, (int, float)):
@@ -178,6 +192,7 @@ def tune(
             final: dict = {}
 
             def progress(n: int, v: float, m: float) -> None:
+                cmd.check()
                 bar.update(task, completed=n, visible=True, description=f"{vary} = {v:.6g} → {metric} = {m:.6g}")
 
             def searched():
@@ -186,7 +201,7 @@ def tune(
             def final_run(done: int, total: int) -> None:
                 if "steps" not in final:
                     bar.update(task, visible=False)
-                    final["steps"] = Steps(bar, "final run", total, "computing metrics")
+                    final["steps"] = Steps(bar, "final run", total, "computing metrics", cmd.check)
                 final["steps"].progress(done, total)
 
             def phase(what: str) -> None:
@@ -194,7 +209,7 @@ def tune(
                     final["steps"].phase(what)
 
             found, result = tuning_to_directory(searched, out, progress=final_run, fmt=fmt, phase=phase)
-        written.append(out)
+        cmd.written.append(out)
         _print_warnings(result.metrics)
         runs = len(found.evaluations)
         _out.print(f"{vary} = {found.value:.6g} gives {metric} = {found.achieved:.6g} (target {found.target:g}; "
@@ -213,15 +228,15 @@ def reproduce(
     from ..studies.common import reproduce as run_studies
 
     names = list(STUDIES) if study is None else [study]
-    with guarded() as written:
+    with guarded() as cmd:
         for name in names:
             if name not in STUDIES:
                 raise DtclabInputError("study", f"unknown study {name!r}; allowed: {', '.join(STUDIES)}")
         with progress_bar() as bar:
-            steps = {name: Steps(bar, name, STUDIES[name].n_runs(), "tables and figures") for name in names}
+            steps = {name: Steps(bar, name, STUDIES[name].n_runs(), "tables and figures", cmd.check) for name in names}
             run_studies({name: STUDIES[name] for name in names}, out,
                         progress=lambda name, done, total: steps[name].progress(done, total))
-        written.extend(out / name for name in names)
+        cmd.written.extend(out / name for name in names)
         for name in names:
             text = (out / name / "table.md").read_text(encoding="utf-8")
             header, rows = first_table(text)
@@ -251,9 +266,10 @@ def sweep(
     from ..input.sweepspec import load_sweep
 
     state: dict = {}
-    with guarded(_sweep_interrupted(state, out)), progress_bar() as bar:
+    with guarded(_sweep_interrupted(state, out)) as cmd, progress_bar() as bar:
         def start(done: int, total: int) -> None:
-            state.update(done=done, total=total, steps=Steps(bar, "sweep", total, f"writing {out}/results.parquet"))
+            state.update(done=done, total=total, steps=Steps(bar, "sweep", total, f"writing {out}/results.parquet",
+                                                             cmd.check))
             state["steps"].progress(done, total)
 
         def progress(done: int, total: int) -> None:
@@ -271,9 +287,9 @@ def report(directory: Path = typer.Argument(..., help="A run, tune, reproduce or
     """Write DIRECTORY/report.html: one self-contained page with figures, tables and scenarios."""
     from .report import write_report
 
-    with guarded() as written:
+    with guarded() as cmd:
         path = write_report(directory)
-        written.append(path)
+        cmd.written.append(path)
         _out.print(f"wrote {path}", soft_wrap=True)
 
 
