@@ -68,17 +68,27 @@ def first_bad_period(seg: np.ndarray, ts: float, k0: int = 0) -> int:
     return max(int(math.floor(t / ts + 1e-9)) - (1 if abs(t / ts - round(t / ts)) < 1e-9 else 0), k0)
 
 
-def _voltage_needed(plant, psi: float, torque: float, omega_e: float) -> float:
-    """Stator-voltage amplitude [V] of the steady state at (ψ, T, ω_e): ``u = Rs i_s + jω₁ψ_s``."""
+def _voltage_needed(plant, m, psi: float, torque: float, omega_e: float) -> float:
+    """Stator-voltage amplitude [V] of the steady state at (ψ, T, ω_e): ``u = Rs i_s + jω₁ψ_s``
+    (``m``: the plant's :class:`~dtclab.model.machine.ElectricalModel`)."""
     psi_s, psi_r, omega_1 = steady_state(plant, psi, torque, omega_e)
-    m = plant.model()
     i_s = m.cs_s * psi_s + m.cs_r * psi_r
     return abs(plant.Rs * i_s + 1j * omega_1 * psi_s)
 
 
-def operating_point_warnings(sc, metrics: dict) -> list[str]:
-    """One line for each sign that the drive does not reach its operating point (module doc)."""
-    plant = sc.plant_machine()
+def operating_point_warnings(sc, plant, m, metrics: dict) -> list[str]:
+    """One line for each sign that the drive does not reach its operating point (module doc).
+
+    Parameters
+    ----------
+    sc : Scenario
+    plant : MachineParams
+        The simulated machine (``sc.plant_machine()``).
+    m : ElectricalModel
+        Its model (``plant.model()``).
+    metrics : dict
+        The run's metrics.
+    """
     op = sc.operation
     psi = sc.flux_ref
     omega_e = plant.pp * rpm_to_rad_s(op.speed_rpm)
@@ -86,7 +96,7 @@ def operating_point_warnings(sc, metrics: dict) -> list[str]:
     out = []
     for torque in dict.fromkeys([op.torque_ref, *(float(s[1]) for s in op.torque_steps)]):
         try:
-            u = _voltage_needed(plant, psi, torque, omega_e)
+            u = _voltage_needed(plant, m, psi, torque, omega_e)
         except DtclabInputError:
             out.append(f"T* = {torque:g} N·m is beyond the pull-out torque of the machine at ψ* = {psi:g} Wb: no "
                        "steady state can hold it")

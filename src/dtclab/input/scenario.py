@@ -357,11 +357,29 @@ def _read(source: "str | Path | dict | None") -> dict:
     return read_toml(source, "scenario", "scenario")
 
 
+_PLAIN = (str, int, float, bool, type(None))
+
+
 def plain(value: Any) -> Any:
     """A document with numpy scalars as Python numbers and tuples and arrays as lists (the schema
-    is strict about types: ``np.int64(2)`` is an integer here, ``(0.0, 4e-5)`` a list)."""
-    if isinstance(value, dict):
-        return {k: plain(v) for k, v in value.items()}
+    is strict about types: ``np.int64(2)`` is an integer here, ``(0.0, 4e-5)`` a list). A
+    document that holds none is returned as it is (no copy: sweeps validate every point)."""
+    kind = type(value)
+    if kind in _PLAIN:
+        return value
+    if kind is dict:
+        out = None
+        for k, v in value.items():
+            if type(v) in _PLAIN:
+                continue
+            p = plain(v)
+            if p is not v:
+                out = dict(value) if out is None else out
+                out[k] = p
+        return value if out is None else out
+    if kind is list:
+        items = [plain(v) for v in value]
+        return value if all(a is b for a, b in zip(items, value)) else items
     if isinstance(value, (list, tuple)):
         return [plain(v) for v in value]
     if isinstance(value, np.ndarray):
@@ -371,9 +389,19 @@ def plain(value: Any) -> Any:
     return value
 
 
+def _has_dotted(doc: dict) -> bool:
+    for k, v in doc.items():
+        if (type(k) is str and "." in k) or (type(v) is dict and _has_dotted(v)):
+            return True
+    return False
+
+
 def expand_dotted(doc: dict, where: str = "") -> dict:
     """A document with quoted dotted keys (``"operation.duration" = 0.05``, at any level) written
-    out as the nested tables they name; a key given both ways is an error."""
+    out as the nested tables they name; a key given both ways is an error. A document without
+    any is returned as it is."""
+    if not _has_dotted(doc):
+        return doc
     out: dict = {}
     for key, value in doc.items():
         if isinstance(value, dict):
@@ -469,11 +497,16 @@ def load_scenario(source: "str | Path | dict | None" = None, overrides: "dict[st
     return validate_document(with_overrides(_read(source), overrides or {}))
 
 
-def validate_document(data: Any) -> Scenario:
-    """Validate a parsed document, translating pydantic's report into one named-key line."""
+def validate_document(data: Any, normalised: bool = False) -> Scenario:
+    """Validate a parsed document, translating pydantic's report into one named-key line.
+
+    ``normalised``: the document is known to hold only Python values and no quoted dotted keys
+    (:func:`plain`, :func:`expand_dotted`; a sweep's points, checked once when it is loaded).
+    """
     if not isinstance(data, dict):
         raise DtclabInputError("scenario", f"must be a table of sections, got {type(data).__name__}")
-    data = expand_dotted(plain(data))
+    if not normalised:
+        data = expand_dotted(plain(data))
     try:
         return Scenario.model_validate(data)
     except ValidationError as exc:

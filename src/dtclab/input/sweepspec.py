@@ -96,8 +96,9 @@ def _digest(obj: Any) -> str:
 
 
 def point_scenario(base: dict, overrides: dict) -> Scenario:
-    """The validated scenario of the base with one point's dotted-key overrides."""
-    return validate_document(with_overrides(base, overrides))
+    """The validated scenario of the base with one point's dotted-key overrides (both as
+    :func:`load_sweep` normalised them)."""
+    return validate_document(with_overrides(base, overrides), normalised=True)
 
 
 def _rename(exc: DtclabInputError, where: dict[str, str], index: int, overrides: dict) -> DtclabInputError:
@@ -154,6 +155,7 @@ def load_sweep(source: "str | Path | dict") -> Sweep:
     if ("axes" in doc) == ("points" in doc):
         raise DtclabInputError("sweep", "give either [axes] (a grid) or [[points]] (an explicit list), exactly one")
     overrides, where = _expand(doc)
+    overrides = [{k: expand_dotted(v) if isinstance(v, dict) else v for k, v in ov.items()} for ov in overrides]
     for i, ov in enumerate(overrides):
         for k, v in ov.items():
             if _holds_none(v):  # only possible in a sweep given as a dict
