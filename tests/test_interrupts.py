@@ -140,7 +140,7 @@ def test_sweep_interrupted_keeps_whole_points_and_says_how_many(tmp_path, signum
         assert err[0] == (f"interrupted: {stored} of {n} points stored in {out}; run the same command again to "
                           "compute the rest")
     else:
-        assert err[0].startswith("interrupted before computing began: nothing written")
+        assert err[0].startswith("interrupted before computing began: no point stored")
 
 
 # -- the two windows a random instant rarely hits, made deterministic -------------------------------

@@ -249,7 +249,7 @@ def _sweep_interrupted(state: dict, out: Path) -> Callable[[Interrupted], str]:
         if "total" in state:
             return (f"interrupted: {state['done']} of {state['total']} points stored in {out}; run the same command "
                     "again to compute the rest")
-        return "interrupted before computing began: nothing written; run the same command again"
+        return "interrupted before computing began: no point stored; run the same command again"
     return say
 
 

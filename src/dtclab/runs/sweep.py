@@ -36,6 +36,7 @@ import pyarrow.parquet as pq
 import tomli_w
 
 from ..common.errors import DtclabInputError, DtclabRunError, one_line
+from ..common.interrupts import STOP_SIGNALS
 from ..engine.metrics import METRIC_KEYS
 from ..common.outdir import atomic_file, json_ready
 from .schedule import Schedule
@@ -172,8 +173,8 @@ def _stored_so_far(sink: _Committer) -> str:
     return f"{sink.count} of {sink.total} points are stored; run the same command again to compute the rest"
 
 
-#: The signals that stop a sweep (the command line turns SIGTERM into an interrupt, like Ctrl-C).
-_STOP_SIGNALS = {signal.SIGINT, signal.SIGTERM}
+#: The signals that stop a sweep (the command line turns both into an interrupt).
+_STOP_SIGNALS = set(STOP_SIGNALS)
 
 
 class _LocalWorkers:
