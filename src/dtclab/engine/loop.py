@@ -14,6 +14,8 @@ functions take records, not arrays (see :mod:`dtclab.common.records`).
 
 from __future__ import annotations
 
+import math
+
 import numba
 
 from ..control.dispatch import controller_step
@@ -49,6 +51,20 @@ def _advance(m, mech, p, seg, t0: float, h: float, state: int, vdc: float, ts: f
     p.n_segments += 1
     p.psi_s = new_s
     p.psi_r = new_r
+
+
+#: The shaft has run away beyond this speed [rad/s]: the largest ``operation.speed_rpm`` a scenario
+#: may give (1e5 rpm). A run stops there (:func:`plant_state_ok`).
+RUNAWAY_SPEED = 1e5 * 2.0 * math.pi / 60.0
+
+
+@numba.njit(cache=True, inline="always")
+def plant_state_ok(p) -> bool:
+    """False once the plant state is not finite (NaN compares false) or the speed is beyond
+    :data:`RUNAWAY_SPEED`: the run has diverged."""
+    x = p.psi_s.real * p.psi_s.real + p.psi_s.imag * p.psi_s.imag + p.psi_r.real * p.psi_r.real \
+        + p.psi_r.imag * p.psi_r.imag
+    return x < math.inf and abs(p.omega_m) <= RUNAWAY_SPEED
 
 
 @numba.njit(cache=True, inline="always")
@@ -119,14 +135,14 @@ def speed_cache(m, mech, omega_m: float, ts: float):
 @numba.njit(cache=True, inline="always")
 def _plan_fault(plan, ts: float, width: int) -> int:
     """0 if a compiled user controller's plan is valid, else a code for what is wrong with it:
-    1 segment count outside 1…width, 2 a vector index outside 0…7, 3 a duration negative or not
+    1 segment count outside 1…width, 2 a vector index outside 0…6 (0: a zero vector), 3 a duration negative or not
     finite, 4 durations that do not sum to ts."""
     n = plan.n
     if n < 1 or n > width:
         return 1
     total = 0.0
     for j in range(n):
-        if plan.vec[j] < 0 or plan.vec[j] > 7:
+        if plan.vec[j] < 0 or plan.vec[j] > 6:
             return 2
         d = plan.dur[j]
         if not (d >= 0.0 and d <= ts):
@@ -135,6 +151,9 @@ def _plan_fault(plan, ts: float, width: int) -> int:
     if abs(total - ts) > 1e-9 * ts:
         return 4
     return 0
+
+#: Fault code of :func:`_periods` for a shaft that ran away (codes 1–4: :func:`_plan_fault`).
+RUNAWAY = 5
 
 
 @numba.njit(cache=True, inline="always")
@@ -147,8 +166,13 @@ def _periods(step, k_start: int, k_end: int, m, mech, sens, vdc: float, ts: floa
     that sees each step, :func:`dtclab.input.timeline.first_periods`).
 
     With ``check_width > 0`` (a user's compiled controller) every plan is checked
-    (:func:`_plan_fault`) and the controller's log row gets its times and reference. Returns
-    ``(-1, 0)``, or ``(k, fault)`` for the first period whose plan was invalid (the run stops there).
+    (:func:`_plan_fault`) and the controller's log row gets its times and reference.
+
+    Returns ``(-1, 0)``, or ``(k, code)``: the period whose plan was invalid (codes 1–4), or the
+    period after which the shaft ran away (:data:`RUNAWAY`: beyond :data:`RUNAWAY_SPEED`, or a NaN
+    speed) — the loop stops there; one comparison per period. A non-finite flux at constant speed
+    harms nothing inside the loop (no index depends on it) and stays non-finite: the caller checks
+    :func:`plant_state_ok` after each call.
     """
     p = pst[0]
     cs = cstate[0]
@@ -169,6 +193,8 @@ def _periods(step, k_start: int, k_end: int, m, mech, sens, vdc: float, ts: floa
                 if fault != 0:
                     return k, fault
         execute_period(k, m, mech, sens, vdc, ts, delay, smp, plans[k], p, seg, phi_ts, gain, md)
+        if not abs(p.omega_m) <= RUNAWAY_SPEED:
+            return k, RUNAWAY
         if delay == 1:
             step(cp, cs, k, t_ref, smp, vdc, smp.omega_m, prev, plans[k], plans[k + 1], log[k])
             if check_width > 0:
@@ -185,14 +211,15 @@ def _periods(step, k_start: int, k_end: int, m, mech, sens, vdc: float, ts: floa
 
 @numba.njit(cache=True)
 def run_builtin(k_start: int, k_end: int, m, mech, sens, vdc: float, ts: float, delay: int,
-                ref_periods, ref_values, cp, cstate, samples, plans, pst, seg, log) -> None:
+                ref_periods, ref_values, cp, cstate, samples, plans, pst, seg, log):
     """Periods ``k_start … k_end − 1`` with a built-in controller: the period loop of DESIGN.md §2.
 
     ``cstate``, ``samples``, ``pst`` are one-record arrays; ``plans`` has one record per period
-    plus one (a delayed decision writes ahead); ``log`` one row per period.
+    plus one (a delayed decision writes ahead); ``log`` one row per period. Returns ``(-1, 0)``
+    or ``(k, RUNAWAY)`` (see :func:`_periods`).
     """
-    _periods(controller_step, k_start, k_end, m, mech, sens, vdc, ts, delay, ref_periods, ref_values, cp, cstate,
-             samples, plans, pst, seg, log, 0)
+    return _periods(controller_step, k_start, k_end, m, mech, sens, vdc, ts, delay, ref_periods, ref_values, cp,
+                    cstate, samples, plans, pst, seg, log, 0)
 
 
 @numba.njit(cache=True)
@@ -200,9 +227,15 @@ def run_user(step, k_start: int, k_end: int, m, mech, sens, vdc: float, ts: floa
              ref_periods, ref_values, cp, cstate, samples, plans, pst, seg, log, width: int):
     """:func:`run_builtin` for a user's compiled controller ``step`` (a first-class function of the
     controller interface, :mod:`dtclab.control.compiled`), checking every plan it writes against
-    ``width`` segments; returns ``(-1, 0)`` or ``(period, fault code)`` of the first invalid plan."""
+    ``width`` segments; returns ``(-1, 0)`` or ``(period, code)`` as :func:`_periods`."""
     return _periods(step, k_start, k_end, m, mech, sens, vdc, ts, delay, ref_periods, ref_values, cp, cstate,
                     samples, plans, pst, seg, log, width)
+
+
+@numba.njit(cache=True)
+def plant_state_ok_at(pst) -> bool:
+    """:func:`plant_state_ok` on a one-record array (for Python callers)."""
+    return plant_state_ok(pst[0])
 
 
 @numba.njit(cache=True)

@@ -16,8 +16,9 @@ import numpy as np
 from ..control.builtin import control_params, new_plans, new_samples
 from ..control.compiled import CompiledController
 from ..control.params import PLAN_SEGMENTS
-from ..control.protocol import Controller, Measurement
-from .loop import execute_period_at, run_builtin, run_user, speed_cache, take_samples_at
+from ..control.protocol import Controller, Measurement, check_controller, check_plan
+from .health import divergence_error, first_bad_period, operating_point_warnings
+from .loop import RUNAWAY, execute_period_at, plant_state_ok_at, run_builtin, run_user, speed_cache, take_samples_at
 from ..common.errors import DtclabInputError
 from ..model.machine import rpm_to_rad_s
 from ..model.mechanics import MechanicalParams
@@ -37,7 +38,7 @@ CHUNK_PERIODS = 20_000
 
 #: What a compiled user controller's plan fault code means (:func:`dtclab.engine.loop.run_user`).
 PLAN_FAULTS = {1: "its segment count is outside 1…controller.plan_segments",
-               2: "a vector index is outside 0…7", 3: "a duration is negative, not finite or longer than control.ts",
+               2: "a vector index is outside 0…6", 3: "a duration is negative, not finite or longer than control.ts",
                4: "its durations do not sum to control.ts"}
 
 ProgressFn = Callable[[int, int], None]
@@ -102,13 +103,23 @@ class _Run:
         seed_noise(sc.sensing.seed)
 
 
+def _check_health(run: _Run, bad: int, k0: int) -> None:
+    """Raise the divergence error for a run whose shaft ran away after period ``bad`` (>= 0), or
+    whose plant state is no longer finite after the chunk that began at period ``k0``."""
+    if bad < 0 and not plant_state_ok_at(run.pst):
+        bad = first_bad_period(run.seg[: run.pst[0]["n_segments"]], run.ts, k0)
+    if bad >= 0:
+        raise divergence_error(run.sc, run.pst[0], bad)
+
+
 def _run_compiled(run: _Run, progress: Optional[ProgressFn]) -> None:
     cp = control_params(run.sc, run.psi_hat0)
     cstate = np.zeros(1, CONTROLLER_STATE_DTYPE)
     for k0 in range(0, run.n, CHUNK_PERIODS):
         k1 = min(k0 + CHUNK_PERIODS, run.n)
-        run_builtin(k0, k1, run.m, run.mech, run.sens, run.vdc, run.ts, run.delay, run.ref_periods,
-                    run.ref_values, cp, cstate, run.samples, run.plans, run.pst, run.seg, run.log)
+        bad, _ = run_builtin(k0, k1, run.m, run.mech, run.sens, run.vdc, run.ts, run.delay, run.ref_periods,
+                             run.ref_values, cp, cstate, run.samples, run.plans, run.pst, run.seg, run.log)
+        _check_health(run, bad, k0)
         if progress is not None:
             progress(k1, run.n)
 
@@ -122,40 +133,27 @@ def _run_compiled_user(run: _Run, ctrl: CompiledController, progress: Optional[P
         k, fault = run_user(step, k0, k1, run.m, run.mech, run.sens, run.vdc, run.ts, run.delay, run.ref_periods,
                             run.ref_values, cp, cstate, run.samples, run.plans, run.pst, run.seg, run.log,
                             ctrl.plan_segments)
-        if k >= 0:
+        if k >= 0 and fault != RUNAWAY:
             raise DtclabInputError("controller.plan", f"invalid plan for period {k + run.delay} (computed in "
                                    f"period {k}): {PLAN_FAULTS[fault]}")
+        _check_health(run, k, k0)
         if progress is not None:
             progress(k1, run.n)
 
 
 def _store_user_plan(run: _Run, k: int, plan: Any) -> None:
-    try:
-        items = [(int(v), float(d)) for v, d in plan]
-    except (TypeError, ValueError):
-        raise DtclabInputError("controller.plan", "must be a sequence of (vector 0…7, duration s) pairs") from None
-    if not 1 <= len(items) <= MAX_PLAN_SEGMENTS:
-        raise DtclabInputError("controller.plan", f"must have 1 to {MAX_PLAN_SEGMENTS} segments, got {len(items)}")
-    row = run.plans[k]
-    total = 0.0
+    """Check the plan a plain-Python controller made in period ``k`` (from its samples) and store
+    it for the period it applies to, ``k + delay``."""
+    items = check_plan(plan, k, run.ts)
+    row = run.plans[k + run.delay]
     for j, (v, d) in enumerate(items):
-        if not 0 <= v <= 7:
-            raise DtclabInputError("controller.plan", f"vector index must be 0…7, got {v}")
-        if not (math.isfinite(d) and d >= 0.0):
-            raise DtclabInputError("controller.plan", f"durations must be finite and >= 0 s, got {d}")
         row["vec"][j] = v
         row["dur"][j] = d
-        total += d
-    if abs(total - run.ts) > 1e-9 * run.ts:
-        raise DtclabInputError("controller.plan", f"durations must sum to control.ts = {run.ts} s, got {total}")
     row["n"] = len(items)
 
 
 def _run_python(run: _Run, controller: Controller, progress: Optional[ProgressFn]) -> None:
-    delay = int(getattr(controller, "delay", run.delay))
-    if delay != run.delay or tuple(float(x) for x in controller.sample_times) != run.sample_times:
-        raise DtclabInputError("controller", "its delay and sample_times must match the scenario's control.delay "
-                               f"= {run.delay} and control.sample_times = {list(run.sample_times)}")
+    delay = run.delay
     if hasattr(controller, "reset"):
         controller.reset(run.ts, run.n)
     ns = len(run.sample_times)
@@ -171,7 +169,7 @@ def _run_python(run: _Run, controller: Controller, progress: Optional[ProgressFn
         smp = run.samples[0]
         meas = Measurement(k, k * run.ts, run.sample_times, smp["i_s"][:ns].copy(), run.vdc,
                            float(smp["omega_m"]), t_ref, smp["psi_true"][:ns].copy())
-        _store_user_plan(run, k + delay, controller.plan(meas))
+        _store_user_plan(run, k, controller.plan(meas))
         row = run.log[k]
         row["t"] = k * run.ts + run.sample_times[-1]
         row["t_apply"] = (k + delay) * run.ts
@@ -183,6 +181,8 @@ def _run_python(run: _Run, controller: Controller, progress: Optional[ProgressFn
             decide(k)
         execute_period_at(k, run.m, run.mech, run.sens, run.vdc, run.ts, delay, run.samples, run.plans, run.pst,
                           run.seg, *speed)
+        if not plant_state_ok_at(run.pst):
+            raise divergence_error(run.sc, run.pst[0], k)
         if delay == 1:
             decide(k)
         if progress is not None and ((k + 1) % every == 0 or k + 1 == run.n):
@@ -218,10 +218,23 @@ def simulate(scenario: "Scenario | dict | str | None" = None, controller: Option
     Returns
     -------
     Result
-        The exact piecewise solution, the controller log, dense waveforms and ``.metrics``.
+        The exact piecewise solution, the controller log, dense waveforms and ``.metrics`` (with
+        ``metrics["warnings"]``: the operating point is out of the drive's reach, see
+        :func:`~dtclab.engine.health.operating_point_warnings`).
+
+    Raises
+    ------
+    DtclabInputError
+        An invalid scenario, or a controller that breaks the protocol (naming the period).
+    DtclabRunError
+        The run diverged (a non-finite plant state or a runaway shaft, see
+        :func:`~dtclab.engine.health.divergence_error`), or its metrics would need more memory
+        than allowed.
     """
     sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
     sc = sc.resolved()
+    if controller is not None and not isinstance(controller, CompiledController):
+        check_controller(controller, sc.control.delay, tuple(sc.sample_times))
     if controller is None:
         run = _Run(sc, PLAN_SEGMENTS[sc.control.kind], log_written=True)
         _run_compiled(run, progress)
@@ -234,6 +247,7 @@ def simulate(scenario: "Scenario | dict | str | None" = None, controller: Option
     seg = run.seg[: run.pst[0]["n_segments"]]
     metrics = compute_metrics(run.m, seg, sc.operation.settle, sc.operation.duration, sc.flux_ref,
                               run.ref_times, run.ref_values)
+    metrics["warnings"] = operating_point_warnings(sc, run.plant, run.m, metrics)
     dense = None
     if sc.output.dt > 0:
         dense = dense_output(run.m, seg, sc.output_start, sc.operation.duration, sc.output.dt)

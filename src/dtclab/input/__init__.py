@@ -2,7 +2,8 @@
 
 Modules: ``scenario`` (the scenario schema, TOML, ``--set`` overrides), ``sweepspec`` (sweep
 files: ``[base]`` + ``[axes]`` or ``[[points]]``), ``timeline`` (scheduled times to period
-indices). Imports :mod:`dtclab.common` and :mod:`dtclab.model`.
+indices), ``checks`` (numbers given straight to library functions, checked like scenario values).
+Imports :mod:`dtclab.common` and :mod:`dtclab.model`.
 """
 
 from .scenario import Scenario, load_scenario
