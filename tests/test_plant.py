@@ -14,26 +14,9 @@ import dtclab
 from dtclab.model.inverter import state_voltage
 from dtclab.model.machine import machine_preset, preset_names, rpm_to_rad_s
 from dtclab.model.propagation import propagate, rotor_current, stator_current, torque
+from reference_models import current_ode, magnetic_energy
 
 DATA = Path(__file__).parent / "data"
-
-
-def _ode(params, omega_e, u):
-    """The T-equivalent circuit written independently, in currents: L di/dt = u − R i + rotor EMF."""
-    Ls, Lr, Lm, Rs, Rr = params.Ls, params.Lr, params.Lm, params.Rs, params.Rr
-    L = np.array([[Ls, 0, Lm, 0], [0, Ls, 0, Lm], [Lm, 0, Lr, 0], [0, Lm, 0, Lr]])
-    Linv = np.linalg.inv(L)
-
-    def f(_t, i):
-        isa, isb, ira, irb = i
-        psi_ra = Lm * isa + Lr * ira
-        psi_rb = Lm * isb + Lr * irb
-        # stator: u = Rs i_s + dψ_s/dt ; rotor (stationary frame): 0 = Rr i_r + dψ_r/dt − j ω_e ψ_r
-        rhs = np.array([u.real - Rs * isa, u.imag - Rs * isb,
-                        -Rr * ira - omega_e * psi_rb, -Rr * irb + omega_e * psi_ra])
-        return Linv @ rhs
-
-    return f
 
 
 @pytest.mark.parametrize("name", preset_names())
@@ -54,7 +37,7 @@ def test_plant_matches_solve_ivp_on_random_voltages(name):
     y = np.array([i_s.real, i_s.imag, i_r.real, i_r.imag])
     ref = [complex(y[0], y[1])]
     for k in range(n):
-        sol = solve_ivp(_ode(params, omega_e, u[k]), (0, dt), y, method="DOP853", rtol=1e-12, atol=1e-14)
+        sol = solve_ivp(current_ode(params, omega_e, u[k]), (0, dt), y, method="DOP853", rtol=1e-12, atol=1e-14)
         y = sol.y[:, -1]
         ref.append(complex(y[0], y[1]))
     ref = np.array(ref)
@@ -100,13 +83,6 @@ def _segment_integrals(params, omega_e, psi_s, psi_r, u, h, nodes, weights):
     return 0.5 * h * p_in, 0.5 * h * p_cu, 0.5 * h * p_mech
 
 
-def _magnetic_energy(params, psi_s, psi_r):
-    m = params.model()
-    i_s = stator_current(m, psi_s, psi_r)
-    i_r = rotor_current(m, psi_s, psi_r)
-    return 0.75 * ((psi_s * np.conj(i_s)).real + (psi_r * np.conj(i_r)).real)
-
-
 @pytest.mark.parametrize("name", preset_names())
 def test_energy_balance_over_random_switching(name):
     """Electrical input = copper losses + mechanical output + change of magnetic energy."""
@@ -125,7 +101,7 @@ def test_energy_balance_over_random_switching(name):
         e_in += a
         e_cu += b
         e_mech += c
-    d_mag = _magnetic_energy(params, res.psi_s[-1], res.psi_r[-1]) - _magnetic_energy(params, 0j, 0j)
+    d_mag = magnetic_energy(params, res.psi_s[-1], res.psi_r[-1]) - magnetic_energy(params, 0j, 0j)
     residual = e_in - e_cu - e_mech - d_mag
     scale = abs(e_in) + abs(e_cu) + abs(e_mech) + abs(d_mag)
     assert abs(residual) <= 1e-9 * scale, residual / scale

@@ -41,9 +41,10 @@ SEGMENT_DTYPE = np.dtype(
     [
         ("t", np.float64),  # start time [s]
         ("dt", np.float64),  # duration [s]
-        ("state", np.int64),  # switching state 0…7 (4·Sa + 2·Sb + Sc)
+        ("state", np.int64),  # commanded switching state 0…7 (4·Sa + 2·Sb + Sc)
         ("vdc", np.float64),  # DC-link voltage [V]
         ("omega_e", np.float64),  # electrical rotor speed used on the segment [rad/s]
+        ("u", np.complex128),  # stator voltage actually applied [V]: the state's, or with dead time and drops
         ("psi_s", np.complex128),  # stator flux at the start [Wb]
         ("psi_r", np.complex128),  # rotor flux at the start [Wb]
     ]
@@ -80,6 +81,8 @@ CONTROLLER_STATE_DTYPE = np.dtype(
         ("i_prev", np.complex128),  # current at the previous first-sample instant [A]
         ("torque_cmp", np.int64),
         ("flux_cmp", np.int64),
+        ("cmd_state", np.int64),  # dead-time compensation: commanded state at the start of the last plan walked
+        ("cmd_walked", np.int64),  # 0 until the first plan has been walked
     ]
 )
 
@@ -89,7 +92,11 @@ PLANT_STATE_DTYPE = np.dtype(
         ("psi_s", np.complex128),
         ("psi_r", np.complex128),
         ("omega_m", np.float64),  # mechanical speed [rad/s]
-        ("switch_state", np.int64),
+        ("switch_state", np.int64),  # commanded switching state in force
         ("n_segments", np.int64),
+        # the inverter's non-idealities (model.converter), per leg a, b, c
+        ("blank_end", np.float64, (3,)),  # end of the leg's blanking, offset from the period start [s]
+        ("blank_q", np.float64, (3,)),  # the leg's state while blanked: 0, 1/2 or 1
+        ("sign", np.float64, (3,)),  # phase-current signs taken at the last inverter event
     ]
 )

@@ -17,16 +17,20 @@ from __future__ import annotations
 import numba
 
 from ..control.dispatch import controller_step
-from ..model.inverter import resolve_state, state_voltage
+from ..model.converter import next_blank_end, pole_voltage, shift_blanking, start_blanking, take_signs
+from ..model.inverter import plan_segment_end, resolve_state, state_voltage
 from ..model.mechanics import advance_coupled
 from ..model.propagation import equilibrium_gain, modes, stator_current, step, transition_from
+from ..model.pulses import drop_short_pulses
 from ..model.sensing import measure_current
 
 
 @numba.njit(cache=True, inline="always")
-def _advance(m, mech, p, seg, t0: float, h: float, state: int, vdc: float, ts: float, phi_ts, gain, md) -> None:
-    """Propagate the plant state ``p`` over [t0, t0 + h) under ``state`` and record the segment."""
-    u = state_voltage(state, vdc)
+def _advance(m, mech, p, seg, t0: float, h: float, state: int, u: complex, vdc: float, ts: float, phi_ts, gain, md,
+             dcache) -> None:
+    """Propagate the plant state ``p`` over [t0, t0 + h) under the voltage ``u`` (commanded ``state``)
+    and record the segment. ``dcache`` holds two more lengths with their transition matrices
+    (:func:`dead_time_cache`)."""
     psi_s = p.psi_s
     psi_r = p.psi_r
     if mech.enabled:
@@ -35,6 +39,12 @@ def _advance(m, mech, p, seg, t0: float, h: float, state: int, vdc: float, ts: f
     elif h == ts:
         omega_e = mech.pp * p.omega_m
         new_s, new_r = step(psi_s, psi_r, u, phi_ts, gain)
+    elif h == dcache[0]:
+        omega_e = mech.pp * p.omega_m
+        new_s, new_r = step(psi_s, psi_r, u, dcache[1], gain)
+    elif h == dcache[2]:
+        omega_e = mech.pp * p.omega_m
+        new_s, new_r = step(psi_s, psi_r, u, dcache[3], gain)
     else:
         omega_e = mech.pp * p.omega_m
         new_s, new_r = step(psi_s, psi_r, u, transition_from(m, md, h), gain)
@@ -44,6 +54,7 @@ def _advance(m, mech, p, seg, t0: float, h: float, state: int, vdc: float, ts: f
     r.state = state
     r.vdc = vdc
     r.omega_e = omega_e
+    r.u = u
     r.psi_s = psi_s
     r.psi_r = psi_r
     p.n_segments += 1
@@ -62,26 +73,43 @@ def take_sample(m, sens, p, smp, j: int) -> None:
 
 
 @numba.njit(cache=True, inline="always")
-def execute_period(k: int, m, mech, sens, vdc: float, ts: float, delay: int, smp, plan, p, seg,
-                   phi_ts, gain, md) -> None:
-    """Apply ``plan`` over ``[t_k, t_{k+1})``, taking the scheduled samples when ``delay = 1``.
+def _execute_ideal(k: int, m, mech, sens, vdc: float, ts: float, delay: int, smp, plan, p, seg,
+                   phi_ts, gain, md, dcache) -> None:
+    """:func:`execute_period` with an ideal inverter: segments split at the plan's switching
+    instants and the sample instants only."""
+    t_k = k * ts
+    ns = smp.n
+    j = ns if delay == 0 else 0
+    t_in = 0.0
+    n = plan.n
+    for s in range(n):
+        t_end = plan_segment_end(plan, s, t_in, ts)
+        if t_end <= t_in:
+            continue  # an empty segment applies nothing and must not steer the zero-vector choice
+        state = resolve_state(plan.vec[s], p.switch_state)
+        p.switch_state = state
+        u = state_voltage(state, vdc)
+        while j < ns and smp.t[j] < t_end:
+            if smp.t[j] > t_in:
+                _advance(m, mech, p, seg, t_k + t_in, smp.t[j] - t_in, state, u, vdc, ts, phi_ts, gain, md, dcache)
+                t_in = smp.t[j]
+            take_sample(m, sens, p, smp, j)
+            j += 1
+        if t_end > t_in:
+            _advance(m, mech, p, seg, t_k + t_in, t_end - t_in, state, u, vdc, ts, phi_ts, gain, md, dcache)
+            t_in = t_end
 
-    Parameters
-    ----------
-    k : int
-        Period index.
-    m, mech, sens : ElectricalModel, MechanicalParams, SensorParams
-    vdc, ts : float
-        DC-link voltage [V], period [s].
-    delay : int
-        With 0 the samples were taken at t_k before the plan was made; none are taken here.
-    smp, plan, p : records
-        Samples (written), the plan of period k, the plant state (advanced).
-    seg : ndarray (SEGMENT_DTYPE)
-        Segment recording, appended to.
-    phi_ts, gain, md : tuples
-        Transition matrix for a full period, equilibrium gain and :func:`~dtclab.model.propagation.modes`
-        at constant speed (:func:`speed_cache`).
+
+@numba.njit(cache=True, inline="always")
+def _execute_events(k: int, m, mech, sens, inv, vdc: float, ts: float, delay: int, smp, plan, p, seg,
+                    phi_ts, gain, md, dcache) -> None:
+    """:func:`execute_period` with dead time and threshold voltage (:mod:`dtclab.model.converter`).
+
+    Segments are split at every inverter event — each command (plan-segment start) and each end
+    of blanking — and at the sample instants; between two of them every pole voltage is constant.
+    At a command the current signs are taken and the legs it changes are blanked (not at t = 0);
+    at an end of blanking the signs are taken again. Blanking ends are offsets from the period
+    start, carried into the next period (a blanking interval may cross the period end).
     """
     t_k = k * ts
     ns = smp.n
@@ -89,22 +117,75 @@ def execute_period(k: int, m, mech, sens, vdc: float, ts: float, delay: int, smp
     t_in = 0.0
     n = plan.n
     for s in range(n):
-        t_end = t_in + plan.dur[s] if s < n - 1 else ts
-        if t_end > ts:
-            t_end = ts
+        t_end = plan_segment_end(plan, s, t_in, ts)
         if t_end <= t_in:
-            continue  # an empty segment applies nothing and must not steer the zero-vector choice
+            continue
         state = resolve_state(plan.vec[s], p.switch_state)
+        take_signs(p, stator_current(m, p.psi_s, p.psi_r))
+        if inv.dead_time > 0.0 and p.n_segments > 0:  # nothing is blanked at t = 0
+            start_blanking(p, inv.dead_time, p.switch_state, state, t_in)
         p.switch_state = state
-        while j < ns and smp.t[j] < t_end:
-            if smp.t[j] > t_in:
-                _advance(m, mech, p, seg, t_k + t_in, smp.t[j] - t_in, state, vdc, ts, phi_ts, gain, md)
-                t_in = smp.t[j]
-            take_sample(m, sens, p, smp, j)
-            j += 1
-        if t_end > t_in:
-            _advance(m, mech, p, seg, t_k + t_in, t_end - t_in, state, vdc, ts, phi_ts, gain, md)
-            t_in = t_end
+        while t_in < t_end:
+            t_next = t_end
+            t_blank = next_blank_end(p, t_in)
+            if t_blank < t_next:
+                t_next = t_blank
+            if j < ns and smp.t[j] < t_next:
+                t_next = smp.t[j]
+            if t_next > t_in:
+                u = pole_voltage(p, inv.v_th, vdc, t_in)
+                _advance(m, mech, p, seg, t_k + t_in, t_next - t_in, state, u, vdc, ts, phi_ts, gain, md, dcache)
+                t_in = t_next
+            if t_blank == t_in:  # an end of blanking: an inverter event
+                take_signs(p, stator_current(m, p.psi_s, p.psi_r))
+            while j < ns and smp.t[j] <= t_in:
+                take_sample(m, sens, p, smp, j)
+                j += 1
+    shift_blanking(p, ts)
+
+
+@numba.njit(cache=True, inline="always")
+def execute_period(k: int, m, mech, sens, inv, vdc: float, ts: float, delay: int, smp, plan, p, seg,
+                   phi_ts, gain, md, dcache) -> None:
+    """Apply ``plan`` over ``[t_k, t_{k+1})``, taking the scheduled samples when ``delay = 1``.
+
+    Parameters
+    ----------
+    k : int
+        Period index.
+    m, mech, sens, inv : ElectricalModel, MechanicalParams, SensorParams, InverterParams
+    vdc, ts : float
+        DC-link voltage [V], period [s].
+    delay : int
+        With 0 the samples were taken at t_k before the plan was made; none are taken here.
+    smp, plan, p : records
+        Samples (written), the plan of period k (rewritten when ``inv.min_pulse`` drops a
+        command), the plant state (advanced).
+    seg : ndarray (SEGMENT_DTYPE)
+        Segment recording, appended to.
+    phi_ts, gain, md : tuples
+        Transition matrix for a full period, equilibrium gain and :func:`~dtclab.model.propagation.modes`
+        at constant speed (:func:`speed_cache`).
+    dcache : tuple
+        Two more interval lengths and their transition matrices (:func:`dead_time_cache`).
+    """
+    if inv.min_pulse > 0.0:
+        drop_short_pulses(plan, ts, inv.min_pulse, p.switch_state)
+    if inv.events == 0:
+        _execute_ideal(k, m, mech, sens, vdc, ts, delay, smp, plan, p, seg, phi_ts, gain, md, dcache)
+    else:
+        _execute_events(k, m, mech, sens, inv, vdc, ts, delay, smp, plan, p, seg, phi_ts, gain, md, dcache)
+
+
+@numba.njit(cache=True)
+def dead_time_cache(m, md, inv, ts: float):
+    """``(t_d, Φ(t_d), ts − t_d, Φ(ts − t_d))``: the two pieces of a period whose command changes at
+    its start (hysteresis DTC with dead time), at the speed of ``md``; lengths −1 without dead time."""
+    td = inv.dead_time
+    if inv.events == 0 or not 0.0 < td < ts:
+        phi0 = transition_from(m, md, 0.0)
+        return -1.0, phi0, -1.0, phi0
+    return td, transition_from(m, md, td), ts - td, transition_from(m, md, ts - td)
 
 
 @numba.njit(cache=True)
@@ -117,7 +198,7 @@ def speed_cache(m, mech, omega_m: float, ts: float):
 
 
 @numba.njit(cache=True)
-def run_builtin(k_start: int, k_end: int, m, mech, sens, vdc: float, ts: float, delay: int,
+def run_builtin(k_start: int, k_end: int, m, mech, sens, inv, vdc: float, ts: float, delay: int,
                 ref_times, ref_values, cp, cstate, samples, plans, pst, seg, log) -> None:
     """Periods ``k_start … k_end − 1`` with a built-in controller: the period loop of DESIGN.md §2.
 
@@ -128,6 +209,7 @@ def run_builtin(k_start: int, k_end: int, m, mech, sens, vdc: float, ts: float, 
     cs = cstate[0]
     smp = samples[0]
     phi_ts, gain, md = speed_cache(m, mech, p.omega_m, ts)
+    dcache = dead_time_cache(m, md, inv, ts)
     i_ref = 0
     for k in range(k_start, k_end):
         while i_ref + 1 < ref_times.shape[0] and ref_times[i_ref + 1] <= k * ts:
@@ -138,7 +220,7 @@ def run_builtin(k_start: int, k_end: int, m, mech, sens, vdc: float, ts: float, 
             for j in range(smp.n):
                 take_sample(m, sens, p, smp, j)
             controller_step(cp, cs, k, t_ref, smp, vdc, smp.omega_m, prev, plans[k], plans[k], log[k])
-        execute_period(k, m, mech, sens, vdc, ts, delay, smp, plans[k], p, seg, phi_ts, gain, md)
+        execute_period(k, m, mech, sens, inv, vdc, ts, delay, smp, plans[k], p, seg, phi_ts, gain, md, dcache)
         if delay == 1:
             controller_step(cp, cs, k, t_ref, smp, vdc, smp.omega_m, prev, plans[k], plans[k + 1], log[k])
 
@@ -151,7 +233,7 @@ def take_samples_at(m, sens, pst, samples) -> None:
 
 
 @numba.njit(cache=True)
-def execute_period_at(k: int, m, mech, sens, vdc: float, ts: float, delay: int, samples, plans, pst, seg,
-                      phi_ts, gain, md) -> None:
+def execute_period_at(k: int, m, mech, sens, inv, vdc: float, ts: float, delay: int, samples, plans, pst, seg,
+                      phi_ts, gain, md, dcache) -> None:
     """:func:`execute_period` on whole arrays (for the Python loop of user controllers)."""
-    execute_period(k, m, mech, sens, vdc, ts, delay, samples[0], plans[k], pst[0], seg, phi_ts, gain, md)
+    execute_period(k, m, mech, sens, inv, vdc, ts, delay, samples[0], plans[k], pst[0], seg, phi_ts, gain, md, dcache)

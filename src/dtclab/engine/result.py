@@ -46,13 +46,15 @@ class Result:
     scenario : Scenario
         The fully resolved scenario.
     plant : MachineParams
-        The simulated machine (after ``machine.scale``).
+        The simulated machine (after ``machine.scale``; its Rs includes ``inverter.on_resistance``).
     segments : ndarray (SEGMENT_DTYPE)
-        The exact piecewise solution: every constant-voltage piece with its start state.
+        The exact piecewise solution: every constant-voltage piece with its start state, the
+        commanded switching state and the voltage actually applied (``u``).
     log : ndarray (LOG_DTYPE)
         One row per period: what the controller saw and decided.
     plans : ndarray (PLAN_DTYPE)
-        Plan k applied in period k (one more record: the last decision).
+        Plan k applied in period k as executed (commands shorter than ``inverter.min_pulse``
+        merged into their predecessor), one more record: the last decision.
     metrics : dict
         The metrics of :mod:`dtclab.engine.metrics` (SI units; None where undefined).
     dense : Waveforms or None
@@ -91,6 +93,13 @@ class Result:
         """Exact stator current [A] at arbitrary times inside the run."""
         ps, pr = self.state_at(times)
         return stator_current(self.plant.model(), ps, pr)
+
+    def voltage_at(self, times: "np.ndarray | list[float]") -> np.ndarray:
+        """Stator voltage [V] actually applied at arbitrary times inside the run (with dead time and
+        device drops; right-continuous at switching instants and inverter events)."""
+        t = np.asarray(times, dtype=float)
+        k = np.clip(np.searchsorted(self.segments["t"], t, side="right") - 1, 0, self.segments.size - 1)
+        return self.segments["u"][k]
 
     def save_waveforms(self, path: "str | Path") -> None:
         """Write segments, controller log and dense output to one ``.npz`` file."""

@@ -15,9 +15,10 @@ import numpy as np
 
 from ..control.builtin import control_params, new_plans, new_samples
 from ..control.protocol import Controller, Measurement
-from .loop import execute_period_at, run_builtin, speed_cache, take_samples_at
+from .loop import dead_time_cache, execute_period_at, run_builtin, speed_cache, take_samples_at
 from ..common.errors import DtclabInputError
 from ..model.machine import rpm_to_rad_s
+from ..model.converter import InverterParams, inverter_params
 from ..model.mechanics import MechanicalParams
 from .metrics import compute_metrics
 from ..model.propagation import stator_current
@@ -51,7 +52,24 @@ def _sensor_params(sc: Scenario) -> SensorParams:
 def _reference(sc: Scenario) -> tuple[np.ndarray, np.ndarray]:
     times = [0.0] + [float(s[0]) for s in sc.operation.torque_steps]
     values = [sc.operation.torque_ref] + [float(s[1]) for s in sc.operation.torque_steps]
-    return np.asarray(times), np.asarray(values)
+    return magnetizing(np.asarray(times), np.asarray(values), sc.operation.magnetize)
+
+
+def magnetizing(times: np.ndarray, values: np.ndarray, t_mag: float) -> tuple[np.ndarray, np.ndarray]:
+    """The torque schedule with pre-magnetisation: T* = 0 on ``[0, t_mag)`` [s] (the flux loop builds
+    the flux, the torque is held at zero), then the schedule's value in force at ``t_mag`` and its
+    later steps."""
+    if t_mag <= 0.0:
+        return times, values
+    in_force = values[np.searchsorted(times, t_mag, side="right") - 1]
+    later = times > t_mag
+    return np.concatenate(([0.0, t_mag], times[later])), np.concatenate(([0.0, in_force], values[later]))
+
+
+def inverter_of(sc: Scenario) -> InverterParams:
+    """The compiled inverter parameters of a scenario (:mod:`dtclab.model.converter`)."""
+    inv = sc.inverter
+    return inverter_params(inv.dead_time, inv.threshold_voltage, inv.min_pulse)
 
 
 def initial_state(sc: Scenario) -> tuple[complex, complex]:
@@ -80,9 +98,10 @@ class _Run:
         self.mech = MechanicalParams(int(op.mechanics), self.plant.J, self.plant.B, op.load_torque,
                                      float(self.plant.pp))
         self.sens = _sensor_params(sc)
+        self.inv = inverter_of(sc)
         self.ref_times, self.ref_values = _reference(sc)
         psi_s0, psi_r0 = initial_state(sc)
-        self.psi_hat0 = psi_s0
+        self.psi_hat0 = psi_s0 if sc.control.estimator_init == "true" else 0j
         self.pst = np.zeros(1, PLANT_STATE_DTYPE)
         self.pst[0]["psi_s"] = psi_s0
         self.pst[0]["psi_r"] = psi_r0
@@ -91,7 +110,9 @@ class _Run:
         self.samples = new_samples(self.sample_times)
         # written before read (the segments up to n_segments; every log row by the built-in
         # controllers): no zero-filling, which also spares the page faults of fresh zero pages
-        self.seg = np.empty(self.n * (plan_width + len(self.sample_times)) + 1, SEGMENT_DTYPE)
+        # (with inverter events, each command's end of blanking and up to 3 carried over add one each)
+        per_period = plan_width + len(self.sample_times) + (plan_width + 3 if self.inv.events else 0)
+        self.seg = np.empty(self.n * per_period + 1, SEGMENT_DTYPE)
         self.log = (np.empty if plan_width == BUILTIN_PLAN_SEGMENTS else np.zeros)(self.n, LOG_DTYPE)
         seed_noise(sc.sensing.seed)
 
@@ -101,7 +122,7 @@ def _run_compiled(run: _Run, progress: Optional[ProgressFn]) -> None:
     cstate = np.zeros(1, CONTROLLER_STATE_DTYPE)
     for k0 in range(0, run.n, CHUNK_PERIODS):
         k1 = min(k0 + CHUNK_PERIODS, run.n)
-        run_builtin(k0, k1, run.m, run.mech, run.sens, run.vdc, run.ts, run.delay, run.ref_times,
+        run_builtin(k0, k1, run.m, run.mech, run.sens, run.inv, run.vdc, run.ts, run.delay, run.ref_times,
                     run.ref_values, cp, cstate, run.samples, run.plans, run.pst, run.seg, run.log)
         if progress is not None:
             progress(k1, run.n)
@@ -138,6 +159,7 @@ def _run_python(run: _Run, controller: Controller, progress: Optional[ProgressFn
         controller.reset(run.ts, run.n)
     ns = len(run.sample_times)
     speed = speed_cache(run.m, run.mech, run.pst[0]["omega_m"], run.ts)
+    dcache = dead_time_cache(run.m, speed[2], run.inv, run.ts)
     every = max(run.n // 100, 1)
     i_ref = 0
 
@@ -159,8 +181,8 @@ def _run_python(run: _Run, controller: Controller, progress: Optional[ProgressFn
         if delay == 0:
             take_samples_at(run.m, run.sens, run.pst, run.samples)
             decide(k)
-        execute_period_at(k, run.m, run.mech, run.sens, run.vdc, run.ts, delay, run.samples, run.plans, run.pst,
-                          run.seg, *speed)
+        execute_period_at(k, run.m, run.mech, run.sens, run.inv, run.vdc, run.ts, delay, run.samples, run.plans,
+                          run.pst, run.seg, *speed, dcache)
         if delay == 1:
             decide(k)
         if progress is not None and ((k + 1) % every == 0 or k + 1 == run.n):

@@ -1,7 +1,8 @@
 """Evaluate the exact piecewise solution recorded by the engine.
 
-Each segment record holds the state at its start, its length, the switching state, Vdc and the
-electrical speed used; inside a segment the state is ``x(τ) = x_eq + e^{Aτ}(x_0 − x_eq)``
+Each segment record holds the state at its start, its length, the commanded switching state, Vdc,
+the voltage actually applied (with dead time and device drops, not the state's) and the electrical
+speed used; inside a segment the state is ``x(τ) = x_eq + e^{Aτ}(x_0 − x_eq)``
 (:mod:`dtclab.model.propagation`). Two evaluations are offered:
 
 * :func:`evaluate_at` — the state at arbitrary sorted times (dense output, figures);
@@ -20,7 +21,6 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from ..model.inverter import state_voltage
 from ..model.propagation import (
     equilibrium_gain,
     modes,
@@ -63,7 +63,7 @@ def evaluate_at(m, seg, times):
             w_key = r.omega_e
             md = modes(m, w_key)
             gain = equilibrium_gain(m, w_key)
-        u = state_voltage(r.state, r.vdc)
+        u = r.u
         ps[q], pr[q] = step(r.psi_s, r.psi_r, u, transition_from(m, md, tau), gain)
         st[q] = r.state
     return ps, pr, st
@@ -124,7 +124,7 @@ def gauss_nodes(m, seg, t_a: float, t_b: float, gx, gw):
             key_off = np.nan
         nsub = int(np.ceil((hi - lo) / hmax))
         h = (hi - lo) / nsub
-        u = state_voltage(r.state, r.vdc)
+        u = r.u
         eq_s = gain[0] * u  # x(τ) = x_eq + Φ(τ)(x_0 − x_eq): the deviation is fixed per segment
         eq_r = gain[1] * u
         es = r.psi_s - eq_s

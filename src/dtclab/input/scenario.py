@@ -14,6 +14,7 @@ import copy
 import json
 import math
 import tomllib
+from dataclasses import replace
 from importlib import resources
 from pathlib import Path
 from typing import Any, Literal, Optional
@@ -67,10 +68,14 @@ class MachineSection(BaseModel):
 
 
 class InverterSection(BaseModel):
-    """``[inverter]``: two-level VSI."""
+    """``[inverter]``: two-level VSI and its non-idealities (all off by default; ``model.converter``)."""
 
     model_config = _CONFIG
     vdc: float = _f(540.0, "V", gt=0, le=1e5)
+    dead_time: float = _f(0.0, "s", ge=0, le=1e-3)
+    threshold_voltage: float = _f(0.0, "V", ge=0, le=1e4)
+    on_resistance: float = _f(0.0, "Ω", ge=0, le=1e3)
+    min_pulse: float = _f(0.0, "s", ge=0, le=1e-3)
 
 
 class ControlSection(BaseModel):
@@ -86,6 +91,8 @@ class ControlSection(BaseModel):
     table: Literal["A", "B", "C", "D"] = "A"
     comparator: Literal["two_level", "three_level"] = "two_level"
     estimator: Literal["voltage_model", "ideal"] = "voltage_model"
+    estimator_init: Literal["true", "zero"] = "true"
+    deadtime_compensation: bool = False
     sample_times: Optional[list[float]] = _f(None, "s")
     flux_prediction: Literal["summarized", "basic", "none"] = "summarized"
     current_predictor: Literal["extrapolation", "model"] = "extrapolation"
@@ -103,6 +110,7 @@ class OperationSection(BaseModel):
     duration: float = _f(0.3, "s", gt=0, le=1e4)
     settle: float = _f(0.2, "s", ge=0, le=1e4)
     initial: Literal["steady", "zero"] = "steady"
+    magnetize: float = _f(0.0, "s", ge=0, le=1e4)
     mechanics: bool = False
     load_torque: float = _f(0.0, "N·m", ge=-1e7, le=1e7)
 
@@ -158,10 +166,10 @@ class Scenario(BaseModel):
         from and reused only while they are the ones in place: a copy that replaces a section
         recomputes. (Keys of ``id()``s alone went stale once a section was freed and a new one
         took its address.)"""
-        sections = (self.machine, self.control.model_scale)
+        sections = (self.machine, self.control.model_scale, self.inverter)
         derived = self._derived  # (a private attribute: each access goes through pydantic)
         entry = derived.get(key)
-        if entry is None or entry[0][0] is not sections[0] or entry[0][1] is not sections[1]:
+        if entry is None or any(a is not b for a, b in zip(entry[0], sections)):
             entry = (sections, make())
             derived[key] = entry
         return entry[1]
@@ -171,8 +179,10 @@ class Scenario(BaseModel):
         return self._once("nominal", lambda: _nominal_machine(self.machine))
 
     def plant_machine(self) -> MachineParams:
-        """The simulated machine: nominal parameters × ``machine.scale``."""
-        return self._once("plant", lambda: self.nominal_machine().scaled(**self.machine.scale.model_dump()))
+        """The simulated machine: nominal parameters × ``machine.scale``, with the inverter's
+        ``on_resistance`` in series with ``Rs`` (what the poles drive)."""
+        return self._once("plant", lambda: _with_on_resistance(
+            self.nominal_machine().scaled(**self.machine.scale.model_dump()), self.inverter.on_resistance))
 
     def controller_machine(self) -> MachineParams:
         """The controller's model: nominal parameters × ``control.model_scale``."""
@@ -232,6 +242,12 @@ def _nominal_machine(sec: MachineSection) -> MachineParams:
     return MachineParams(**fields)
 
 
+def _with_on_resistance(machine: MachineParams, r_on: float) -> MachineParams:
+    """The conducting device's resistance adds to every phase's Rs exactly (one device per leg
+    conducts at any time, both devices taken equal)."""
+    return machine if r_on == 0.0 else replace(machine, Rs=machine.Rs + r_on)
+
+
 def _check_cross(sc: Scenario) -> None:
     """Checks that involve more than one field; raise DtclabInputError naming the key."""
     c, op = sc.control, sc.operation
@@ -246,6 +262,16 @@ def _check_cross(sc: Scenario) -> None:
     if op.initial == "steady":  # the start needs a steady state at (ψ*, T*, speed): below pull-out
         plant = sc.plant_machine()
         steady_state(plant, sc.flux_ref, op.torque_ref, plant.pp * rpm_to_rad_s(op.speed_rpm))
+    inv = sc.inverter
+    for key, value in (("inverter.dead_time", inv.dead_time), ("inverter.min_pulse", inv.min_pulse)):
+        if value >= c.ts:
+            raise DtclabInputError(key, f"must be < control.ts = {c.ts} s, got {value}")
+    if inv.threshold_voltage >= inv.vdc:
+        raise DtclabInputError("inverter.threshold_voltage", f"must be < inverter.vdc = {inv.vdc} V, got {inv.threshold_voltage}")
+    if op.magnetize >= op.duration:
+        raise DtclabInputError("operation.magnetize", f"must be < operation.duration = {op.duration} s, got {op.magnetize}")
+    if op.magnetize > 0.0 and op.initial != "zero":
+        raise DtclabInputError("operation.magnetize", "pre-magnetisation starts from zero flux: needs operation.initial = 'zero'")
     if op.settle >= op.duration:
         raise DtclabInputError("operation.settle", f"must be < operation.duration = {op.duration} s, got {op.settle}")
     if sc.n_periods > MAX_PERIODS:

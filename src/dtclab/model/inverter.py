@@ -24,6 +24,8 @@ import numpy as np
 
 #: Switching state of each vector index 0…6 (index 0 maps to 000 before zero resolution).
 STATE_OF_VECTOR = np.array([0b000, 0b100, 0b110, 0b010, 0b011, 0b001, 0b101], dtype=np.int64)
+#: Vector index 0…6 of each switching state 0…7 (both zero states map to 0): STATE_OF_VECTOR's inverse.
+VECTOR_OF_STATE = np.array([0, 5, 3, 4, 1, 6, 2, 0], dtype=np.int64)
 ZERO_LOW = 0b000
 ZERO_HIGH = 0b111
 #: Unit directions e^{j(k−1)π/3} of the vector indices 0…7 (0 and 7: zero vectors).
@@ -72,6 +74,14 @@ def resolve_state(k: int, prev_state: int) -> int:
     if k == 0 or k == 7:
         return zero_state_after(prev_state)
     return STATE_OF_VECTOR[k]
+
+
+@numba.njit(cache=True, inline="always")
+def plan_segment_end(plan, s: int, t_in: float, ts: float) -> float:
+    """Offset [s] at which segment ``s`` of a plan record ends when it starts at ``t_in``: its
+    duration later, clipped to the period ``ts``; the last segment fills the period."""
+    t_end = t_in + plan.dur[s] if s < plan.n - 1 else ts
+    return ts if t_end > ts else t_end
 
 
 @numba.njit(cache=True)

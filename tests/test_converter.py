@@ -1,0 +1,341 @@
+"""The inverter's dead time, threshold voltage, on-resistance and minimum pulse (issue #11) against
+independent references: a solve_ivp integration of the discontinuous model split at every
+blanking edge, motulator 0.18's converter, the analytic volt-second error, the energy balance."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.special import roots_legendre
+
+import dtclab
+from reference_models import A, Legs, bits, evaluate, magnetic_energy, phase_currents, replay
+
+DATA = Path(__file__).parent / "data"
+TS = 100e-6
+STATE_OF = {1: 0b100, 2: 0b110, 3: 0b010, 4: 0b011, 5: 0b001, 6: 0b101}
+
+
+def resolve(vec, prev):
+    """DESIGN.md §1: the state of u_k; a zero vector as 000 or 111, fewer commutations from prev."""
+    if vec in (0, 7):
+        return 0b000 if bin(prev).count("1") <= 1 else 0b111
+    return STATE_OF[vec]
+
+
+class PlanReplay:
+    """A plain-Python controller that issues a fixed list of plans, plan k for period k."""
+
+    def __init__(self, plans, delay=1, sample_times=(0.0,)):
+        self.plans, self.delay, self.sample_times = plans, delay, sample_times
+
+    def reset(self, ts, n_periods):
+        pass
+
+    def plan(self, m):
+        return self.plans[min(m.k + self.delay, len(self.plans) - 1)]
+
+
+def commands_of(plans, ts=TS):
+    """Command instants and states of a plan list (plan k in period k), zero vectors resolved."""
+    out, prev = [], 0
+    for k, plan in enumerate(plans):
+        t = k * ts
+        for vec, d in plan:
+            if d > 0:
+                prev = resolve(vec, prev)
+                out.append((t, prev))
+                t += d
+    return out
+
+
+def random_plans(n, td, rng, sample=None):
+    """Plans of 1–6 segments with cuts placed to provoke every case of blanking: a leg changed again
+    while blanked, a blanking across a sample instant and across the period end."""
+    plans = [[(0, TS)]]
+    for _ in range(1, n):
+        cuts = set(rng.uniform(0.05, 0.95, rng.integers(0, 3)) * TS)
+        if rng.random() < 0.4:
+            cuts.add(TS - rng.uniform(0.1, 0.9) * td)  # blanking into the next period
+        if rng.random() < 0.4 and cuts:
+            c = min(cuts)
+            cuts.add(c + rng.uniform(0.1, 0.9) * td)  # a new command while blanked
+        if sample is not None and rng.random() < 0.4:
+            cuts.add(sample - rng.uniform(0.1, 0.9) * td)  # blanking across the sample
+        edges = [0.0] + sorted(c for c in cuts if 0.0 < c < TS) + [TS]
+        vecs = rng.integers(0, 7, len(edges) - 1)
+        plans.append([(int(v), b - a) for v, a, b in zip(vecs, edges, edges[1:])])
+    return plans
+
+
+def scenario(**over):
+    base = {"control.ts": TS, "operation.duration": 0.012, "operation.settle": 0.006, "output.dt": 0.0,
+            "inverter.dead_time": 3e-6, "inverter.threshold_voltage": 1.5}
+    base.update(over)
+    return dtclab.load_scenario(None, base)
+
+
+def start_currents(res):
+    p = res.plant
+    ps, pr = res.segments["psi_s"][0], res.segments["psi_r"][0]
+    s = p.sigma
+    return (ps - p.Lm / p.Lr * pr) / (s * p.Ls), (pr - p.Lm / p.Ls * ps) / (s * p.Lr)
+
+
+def reference_current(res, commands, machine=None):
+    """solve_ivp of the same commands through the reference legs; returns (pieces, evaluator)."""
+    sc = res.scenario
+    params = machine or res.plant
+    legs = Legs(sc.inverter.vdc, sc.inverter.dead_time, sc.inverter.threshold_voltage)
+    i_s0, i_r0 = start_currents(res)
+    pieces, _ = replay(params, sc.operation.speed_rpm * 2 * math.pi / 60, commands, sc.operation.duration,
+                       legs, i_s0, i_r0)
+    return pieces
+
+
+@pytest.mark.parametrize("delay, samples, r_on", [(1, (0.0, 37e-6), 0.0), (0, (0.0,), 0.05)])
+def test_dead_time_and_threshold_match_solve_ivp(delay, samples, r_on):
+    """Random multi-segment plans with commands inside blanking intervals, blanking across sample
+    instants and across period ends: the engine's exact solution against solve_ivp (DOP853,
+    rtol 1e-12) of the leg-by-leg model, split at every command and end of blanking."""
+    rng = np.random.default_rng(11 + delay)
+    td = 3e-6
+    plans = random_plans(120, td, rng, sample=samples[-1] if len(samples) > 1 else None)
+    sc = scenario(**{"control.delay": delay, "control.sample_times": list(samples),
+                     "inverter.on_resistance": r_on})
+    res = dtclab.simulate(sc, controller=PlanReplay(plans, delay, samples))
+    commands = commands_of(plans)
+    base = dtclab.machine_preset("kaboli2008")
+    pieces = reference_current(res, commands, machine=replace(base, Rs=base.Rs + r_on))
+    t = np.union1d(np.arange(0, sc.operation.duration, 1e-6), [p[0] for p in pieces])
+    ours = res.current_at(t)
+    theirs = evaluate(pieces, t)
+    err = np.max(np.abs(ours - theirs)) / np.max(np.abs(theirs))
+    assert err <= 1e-8, err
+    # the applied voltage of every segment is the reference legs' voltage on that piece
+    seg = res.segments
+    starts = np.array([p[0] for p in pieces])
+    k = np.searchsorted(starts, seg["t"] + 1e-12, side="right") - 1
+    u_ref = np.array([pieces[i][2] for i in k])
+    assert np.max(np.abs(seg["u"] - u_ref)) <= 1e-9 * sc.inverter.vdc
+    # coverage: the cases the plans were made to provoke did occur
+    changes = [(t_c, st ^ prev) for (t_c, st), (_, prev) in zip(commands[1:], commands) if st != prev]
+    offsets = [t_c - math.floor(t_c / TS + 1e-9) * TS for t_c, _ in changes]
+    across_period = sum(1 for off in offsets if off + td > TS + 1e-12)
+    same_leg_again = sum(1 for x in range(3) for a, b in _pairs([t for t, c in changes if (c >> (2 - x)) & 1])
+                         if b - a < td)
+    assert across_period >= 10 and same_leg_again >= 10, (across_period, same_leg_again)
+    if len(samples) > 1:
+        across_sample = sum(1 for off in offsets if off < samples[1] < off + td)
+        assert across_sample >= 10, across_sample
+
+
+def _pairs(xs):
+    return zip(xs, xs[1:])
+
+
+def test_builtin_controller_gets_the_same_inverter():
+    """Conventional DTC (compiled loop) with dead time and threshold: its trajectory is the
+    reference legs' response to the plans it issued."""
+    sc = scenario(**{"control.kind": "conventional", "control.ts": 50e-6, "operation.duration": 0.01})
+    res = dtclab.simulate(sc)
+    plans = [[(int(p["vec"][0]), 50e-6)] for p in res.plans[: sc.n_periods]]
+    pieces = reference_current(res, commands_of(plans, 50e-6))
+    t = np.arange(0, 0.01, 1e-6)
+    err = np.max(np.abs(res.current_at(t) - evaluate(pieces, t))) / np.max(np.abs(res.current_at(t)))
+    assert err <= 1e-8, err
+    # commutation counts stay those of the commands: an end of blanking adds a segment, no switching
+    states = res.segments["state"]
+    cmd = [st for _, st in commands_of(plans, 50e-6)]
+    n_changes = sum(1 for a, b in _pairs(cmd) if a != b)
+    assert sum(bin(int(a ^ b)).count("1") for a, b in _pairs(states)) == sum(
+        bin(a ^ b).count("1") for a, b in _pairs(cmd))
+    assert res.segments.size == sc.n_periods + n_changes
+
+
+def _motulator_replay():
+    seq = [1, 2, 0, 3, 4, 0, 5, 6, 0]
+
+    class Replay:
+        delay = 0
+        sample_times = (0.0,)
+
+        def reset(self, ts, n_periods):
+            self.ts = ts
+
+        def plan(self, m):
+            return [(seq[m.k % len(seq)], self.ts)]
+
+    return Replay()
+
+
+def test_dead_time_and_threshold_match_motulator():
+    """motulator 0.18 VoltageSourceConverter(540 V, t_d = 2 µs, u_th = 1 V) + CarrierComparison,
+    Kaboli's machine at 700 rpm from zero flux, the README's switching sequence (7-digit data).
+    The ideal inverter misses the current by 3 % of its peak here, dead time alone by 2.4 %."""
+    d = np.loadtxt(DATA / "motulator_kaboli2008_inv700rpm_td2us.csv", delimiter=",", skiprows=1)
+    sc = dtclab.load_scenario(None, {"control.ts": 100e-6, "operation.duration": 0.02, "operation.settle": 0.01,
+                                     "operation.speed_rpm": 700.0, "operation.initial": "zero", "control.delay": 0,
+                                     "inverter.dead_time": 2e-6, "inverter.threshold_voltage": 1.0,
+                                     "output.dt": 0.0})
+    res = dtclab.simulate(sc, controller=_motulator_replay())
+    t = d[:, 0]
+    i_ref = d[:, 3] + 1j * d[:, 4]
+    # measured 4.2e-7 and 1.3e-7 of the peak: the data's 7 significant digits
+    assert np.max(np.abs(res.current_at(t) - i_ref)) <= 1e-6 * np.max(np.abs(i_ref))
+    assert np.max(np.abs(res.torque_at(t) - d[:, 7])) <= 1e-6 * np.max(np.abs(d[:, 7]))
+    # the applied voltage from each output instant on is motulator's (printed to 7 digits)
+    # (the output instants lie on the events: 1 ns later is unambiguous)
+    assert np.max(np.abs(res.voltage_at(t[:-1] + 1e-9) - (d[:-1, 1] + 1j * d[:-1, 2]))) <= 1e-4
+    ideal = dtclab.simulate(sc.model_copy(update={"inverter": sc.inverter.model_copy(
+        update={"dead_time": 0.0, "threshold_voltage": 0.0})}), controller=_motulator_replay())
+    assert np.max(np.abs(ideal.current_at(t) - i_ref)) >= 1e-2 * np.max(np.abs(i_ref))
+
+
+def test_volt_second_error_per_blanked_leg_is_analytic():
+    """Closed-loop conventional DTC with dead time only: over each blanking interval the applied
+    minus commanded volt-seconds of the leg that changed is Vdc·t_d·((1 − sign i)/2 − q_new), i.e.
+    −Vdc·t_d·(1 + sign i)/2 on a rising edge, +Vdc·t_d·(1 − sign i)/2 on a falling one (i > 0 out of
+    the leg), and −t_d·Vdc·sign(i) over a switching cycle of the leg."""
+    td, vdc = 3e-6, 540.0
+    sc = scenario(**{"control.kind": "conventional", "inverter.threshold_voltage": 0.0,
+                     "operation.duration": 0.02})
+    res = dtclab.simulate(sc)
+    seg = res.segments
+    from dtclab.model.inverter import state_voltage
+
+    err = np.array([(r["u"] - state_voltage(int(r["state"]), vdc)) * r["dt"] for r in seg])
+    starts = seg["t"]
+    n_checked = 0
+    cycles = {0: [], 1: [], 2: []}
+    for i in range(1, seg.size):
+        changed = int(seg["state"][i] ^ seg["state"][i - 1])
+        if changed == 0:
+            continue
+        t_e = starts[i]
+        inside = (starts >= t_e - 1e-15) & (starts < t_e + td - 1e-12)
+        e_vec = err[inside].sum()
+        i_abc = phase_currents(res.current_at([t_e])[0])
+        expected = 0j
+        legs = [x for x in range(3) if (changed >> (2 - x)) & 1]
+        for x in legs:
+            q_new = bits(int(seg["state"][i]))[x]
+            e_x = vdc * td * ((1 - np.sign(i_abc[x])) / 2 - q_new)
+            expected += 2 / 3 * A ** x * e_x
+            cycles[x].append((q_new, np.sign(i_abc[x]), e_x))
+        assert abs(e_vec - expected) <= 1e-9 * vdc * td, (t_e, e_vec, expected)
+        if len(legs) == 1:  # one leg: its own (real) error is 3/2 a^{-x} × the space vector's
+            e_leg = 1.5 * e_vec / A ** legs[0]
+            assert abs(e_leg.imag) <= 1e-9 * vdc * td
+            q_new = bits(int(seg["state"][i]))[legs[0]]
+            s = np.sign(i_abc[legs[0]])
+            ref = -vdc * td * (1 + s) / 2 if q_new == 1 else vdc * td * (1 - s) / 2
+            assert e_leg.real == pytest.approx(ref, abs=1e-9 * vdc * td)
+            n_checked += 1
+    assert n_checked > 40
+    # a switching cycle (rising + falling edge at the same current sign): −t_d·Vdc·sign(i)
+    pairs = 0
+    for x, edges in cycles.items():
+        for (q1, s1, e1), (q2, s2, e2) in zip(edges, edges[1:]):
+            if q1 == 1 and q2 == 0 and s1 == s2 != 0:
+                assert e1 + e2 == pytest.approx(-td * vdc * s1, abs=1e-9 * vdc * td)
+                pairs += 1
+    assert pairs > 20
+
+
+def test_energy_balance_with_inverter_losses():
+    """DC-link energy = device losses (threshold v_th·sign(i)·i and on-resistance R_on·i² per phase)
+    + copper losses + mechanical work + change of magnetic energy, to 1e-6, with the poles' states
+    (blanking included) from the reference legs and the machine's state from the engine."""
+    td, vth, r_on, vdc = 3e-6, 1.5, 0.08, 540.0
+    sc = scenario(**{"control.kind": "shyu", "control.delay": 1, "inverter.on_resistance": r_on,
+                     "operation.duration": 0.01, "control.ts": 100e-6})
+    res = dtclab.simulate(sc)
+    machine = dtclab.machine_preset("kaboli2008")
+    assert res.plant.Rs == pytest.approx(machine.Rs + r_on, rel=1e-15)
+    omega_m = sc.operation.speed_rpm * 2 * math.pi / 60
+    # commands: every plan segment start (the plans as executed)
+    plans = [[(int(p["vec"][j]), float(p["dur"][j])) for j in range(int(p["n"]))] for p in res.plans[: sc.n_periods]]
+    commands = commands_of(plans)
+    legs = Legs(vdc, td, vth)
+    x, w = roots_legendre(6)
+    e_dc = e_dev = e_cu = e_mech = 0.0
+    m = machine.model()
+    t, c, T = 0.0, 0, sc.operation.duration
+    while t < T:
+        i_now = res.current_at([t])[0]
+        if t in legs.until:
+            legs.blank_end(t, i_now)
+        while c < len(commands) and commands[c][0] <= t + 1e-15:
+            legs.command(t, commands[c][1], i_now)
+            c += 1
+        t_next = min(commands[c][0] if c < len(commands) else T, legs.next_end(t), T)
+        if t_next - t > 1e-15:
+            q, sgn = legs.q(t), list(legs.sgn)
+            tn = t + 0.5 * (t_next - t) * (x + 1)
+            ps, pr = res.state_at(tn)
+            i_s = m.cs_s * ps + m.cs_r * pr
+            i_r = m.cr_s * ps + m.cr_r * pr
+            i_abc = np.array(phase_currents(i_s))
+            hw = 0.5 * (t_next - t) * w
+            e_dc += hw @ (vdc * np.array(q) @ i_abc)
+            e_dev += hw @ (vth * np.array(sgn) @ i_abc + r_on * (i_abc ** 2).sum(axis=0))
+            e_cu += hw @ (1.5 * (machine.Rs * np.abs(i_s) ** 2 + machine.Rr * np.abs(i_r) ** 2))
+            e_mech += hw @ (m.kt * (ps * np.conj(pr)).imag * omega_m)
+        t = t_next
+    ps0, pr0 = res.state_at([0.0])
+    ps1, pr1 = res.state_at([T])
+    d_mag = magnetic_energy(machine, ps1[0], pr1[0]) - magnetic_energy(machine, ps0[0], pr0[0])
+    residual = e_dc - e_dev - e_cu - e_mech - d_mag
+    assert e_dev > 1e-3 * e_dc  # the device losses are not negligible here
+    assert abs(residual) <= 1e-6 * abs(e_dc), residual / e_dc
+
+
+def test_min_pulse_merges_short_commands_into_their_predecessor():
+    """A plan segment shorter than inverter.min_pulse is not commanded: the state in force before
+    it continues. The run equals one of the hand-merged plans without a minimum pulse, and the
+    dropped pulses cost no commutation."""
+    mp = 1e-6
+    short = 0.4e-6
+    plans = [[(0, TS)],
+             [(1, 40e-6), (2, short), (0, TS - 40e-6 - short)],  # active pulse in a zero → dropped
+             [(0, short), (3, TS - 2 * short), (0, short)],  # both zero pieces dropped (3 continues)
+             [(3, TS)],
+             [(4, 50e-6), (0, short), (4, TS - 50e-6 - short)]]  # a short zero notch in 4 → dropped
+    merged = [[(0, TS)],
+              [(1, 40e-6 + short), (0, TS - 40e-6 - short)],
+              [(0, short), (3, TS - short)],  # the leading zero is no change (000 in force): kept
+              [(3, TS)],
+              [(4, TS)]]
+    kw = {"operation.duration": 5 * TS, "operation.settle": 0.0, "control.delay": 0,
+          "inverter.dead_time": 0.0, "inverter.threshold_voltage": 0.0}
+    a = dtclab.simulate(scenario(**kw, **{"inverter.min_pulse": mp}), controller=PlanReplay(plans, 0))
+    b = dtclab.simulate(scenario(**kw), controller=PlanReplay(merged, 0))
+    t = np.linspace(0, 5 * TS, 2001)
+    assert np.allclose(a.current_at(t), b.current_at(t), rtol=0, atol=1e-12)
+    assert a.metrics["switching_frequency_hz"] == b.metrics["switching_frequency_hz"]
+    dur = np.diff(np.append(a.segments["t"], 5 * TS))
+    changes = np.flatnonzero(np.diff(a.segments["state"]) != 0) + 1
+    held = np.diff(np.append(a.segments["t"][changes], 5 * TS))
+    assert held.min() >= mp and dur.min() > 0
+    # the plans as executed (what the estimator integrates) are the merged ones
+    p2 = a.plans[2]
+    assert list(p2["vec"][: p2["n"]]) == [0, 3] and p2["dur"][0] == pytest.approx(short)
+    # without the minimum pulse the short pulses switch: 2 legs × 2 per short active pulse …
+    c = dtclab.simulate(scenario(**kw), controller=PlanReplay(plans, 0))
+    assert c.metrics["switching_frequency_hz"] > a.metrics["switching_frequency_hz"]
+
+
+def test_inverter_keys_are_validated():
+    with pytest.raises(dtclab.DtclabInputError, match="inverter.dead_time"):
+        scenario(**{"inverter.dead_time": 2e-4, "control.ts": 100e-6})
+    with pytest.raises(dtclab.DtclabInputError, match="inverter.min_pulse"):
+        scenario(**{"inverter.min_pulse": -1e-6})
+    with pytest.raises(dtclab.DtclabInputError, match="inverter.threshold_voltage"):
+        scenario(**{"inverter.threshold_voltage": 600.0})
+    with pytest.raises(dtclab.DtclabInputError, match="inverter.on_resistance"):
+        scenario(**{"inverter.on_resistance": "high"})
