@@ -42,6 +42,10 @@ def control_params(scenario, psi_hat0: complex = 0j) -> ControlParams:
         psi_hat0=complex(psi_hat0),
         current_shape=1 if c.kind in ("kang_sul", "shyu") else 0,
         model=scenario.controller_machine().model(),
+        deadtime_compensation=int(c.deadtime_compensation),
+        dead_time=float(scenario.inverter.dead_time),
+        v_th=float(scenario.inverter.threshold_voltage),
+        magnetize=float(scenario.operation.magnetize),
     )
 
 

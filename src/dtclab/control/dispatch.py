@@ -6,6 +6,7 @@ import numba
 
 from .duty import duty_step
 from .hysteresis import conventional_step
+from .magnetize import magnetize_step
 from .params import CONVENTIONAL, PREDICTIVE
 from .predictive import predictive_step
 
@@ -13,7 +14,8 @@ from .predictive import predictive_step
 @numba.njit(cache=True, inline="always")
 def controller_step(cp, cs, k: int, torque_ref: float, smp, vdc: float, omega_m: float,
                     plan_prev, plan_cur, plan_out, log_row) -> None:
-    """Run period k's decision of the built-in controller ``cp.kind``.
+    """Run period k's decision of the built-in controller ``cp.kind`` (or, for a period that starts
+    within ``cp.magnetize``, of the pre-magnetisation, :mod:`dtclab.control.magnetize`).
 
     Parameters
     ----------
@@ -35,7 +37,9 @@ def controller_step(cp, cs, k: int, torque_ref: float, smp, vdc: float, omega_m:
     log_row : record (LOG_DTYPE)
         Period k's log row, written here.
     """
-    if cp.kind == CONVENTIONAL:
+    if (k + cp.delay) * cp.ts < cp.magnetize:
+        magnetize_step(cp, cs, k, smp, vdc, plan_prev, plan_cur, plan_out, log_row)
+    elif cp.kind == CONVENTIONAL:
         conventional_step(cp, cs, k, torque_ref, smp, vdc, omega_m, plan_prev, plan_cur, plan_out, log_row)
     elif cp.kind == PREDICTIVE:
         predictive_step(cp, cs, k, torque_ref, smp, vdc, omega_m, plan_prev, plan_cur, plan_out, log_row)

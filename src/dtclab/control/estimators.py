@@ -21,6 +21,7 @@ import numba
 import numpy as np
 
 from ..model.inverter import vector_voltage
+from .compensation import expected_error
 from ..model.propagation import equilibrium_gain, modes, step, transition_from
 
 
@@ -165,12 +166,17 @@ def estimate_flux(cp, cs, smp, vdc: float, plan_prev, plan_cur) -> complex:
 
     Advances the estimate of :func:`advance_flux_estimate` over the preceding period
     ``[t_{k−1} + t1, t_k + t1)`` with the volt-seconds of the plans actually issued
-    (``plan_prev`` for period k−1, ``plan_cur`` for period k).
+    (``plan_prev`` for period k−1, ``plan_cur`` for period k) at the measured Vdc — what the DSP
+    knows, so the inverter's dead time and drops corrupt it — plus, with
+    ``cp.deadtime_compensation``, the error they are expected to cause
+    (:func:`~dtclab.control.compensation.expected_error`).
     """
     t1 = smp.t[0]
     vs = plan_volt_seconds(plan_prev, vdc, t1, cp.ts) + plan_volt_seconds(plan_cur, vdc, 0.0, t1)
     shape = 0j
     if cp.current_shape == 1 and t1 == 0.0:
         shape = plan_current_shape(plan_prev, vdc, cp.ts, cp.model.cs_s)
+    if cp.deadtime_compensation == 1 and cs.started == 1:
+        vs += expected_error(cs, plan_prev, plan_cur, vdc, t1, cp.ts, cp.dead_time, cp.v_th, cs.i_prev, smp.i_s[0])
     return advance_flux_estimate(cs, cp.estimator, cp.model.Rs, cp.psi_hat0, smp.i_s[0], smp.psi_true[0], vs,
                                  cp.ts, shape)

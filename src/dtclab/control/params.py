@@ -53,6 +53,13 @@ class ControlParams(NamedTuple):
         period (duty-ratio DTC; uses σLs); 0: plain trapezoid (hysteresis DTC, no parameter).
     model : ElectricalModel
         The controller's own machine model (nominal parameters × ``control.model_scale``).
+    deadtime_compensation : int
+        1: the flux estimator adds the expected volt-second error of the dead time and the
+        threshold voltage (:mod:`dtclab.control.compensation`); 0: it integrates the commands.
+    dead_time, v_th : float
+        The inverter's dead time [s] and threshold voltage [V] as the compensation assumes them.
+    magnetize : float
+        Pre-magnetisation time [s] from t = 0 (:mod:`dtclab.control.magnetize`), 0 for none.
     """
 
     kind: int
@@ -70,3 +77,7 @@ class ControlParams(NamedTuple):
     psi_hat0: complex
     current_shape: int
     model: ElectricalModel
+    deadtime_compensation: int = 0
+    dead_time: float = 0.0
+    v_th: float = 0.0
+    magnetize: float = 0.0

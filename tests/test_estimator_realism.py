@@ -1,0 +1,123 @@
+"""The flux estimator knows only what a DSP knows (issue #11): its commands and the measured Vdc.
+Dead time, device drops and the on-resistance corrupt it by exactly the volt-seconds they cost;
+the compensation removes the dead time's share; a zero start leaves the voltage model's offset."""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+import pytest
+from scipy.special import roots_legendre
+
+import dtclab
+from dtclab.common.records import CONTROLLER_STATE_DTYPE
+from dtclab.control.compensation import expected_error
+from dtclab.model.inverter import state_voltage
+
+VDC = 540.0
+TD = 3e-6
+
+
+def run(**kw):
+    doc = {"operation.duration": 0.1, "operation.settle": 0.05, "output.dt": 0.0}
+    doc.update(kw)
+    return dtclab.simulate(dtclab.load_scenario(None, doc))
+
+
+def applied_minus_commanded(res):
+    """Per segment ∫(u_applied − u_commanded) dt [V·s], from the recorded segments."""
+    seg = res.segments
+    u_cmd = np.array([state_voltage(int(s), VDC) for s in seg["state"]])
+    return (seg["u"] - u_cmd) * seg["dt"]
+
+
+def current_integral(res, nodes=6):
+    """Per segment ∫ i_s dt [A·s] (Gauss–Legendre on the exact solution)."""
+    x, w = roots_legendre(nodes)
+    seg = res.segments
+    t = seg["t"][:, None] + 0.5 * seg["dt"][:, None] * (x + 1)
+    i = res.current_at(t.ravel()).reshape(t.shape)
+    return (i * w).sum(axis=1) * 0.5 * seg["dt"]
+
+
+def test_voltage_model_drifts_by_the_inverter_volt_seconds_and_r_on():
+    """Conventional DTC (one vector per period, trapezoid current integral exact to ~1e-5 Wb): at
+    each sample the estimate is the true flux minus the accumulated applied − commanded
+    volt-seconds plus R_on·∫i (the estimator's Rs lacks the device resistance)."""
+    r_on = 0.1
+    res = run(**{"inverter.dead_time": TD, "inverter.threshold_voltage": 1.5, "inverter.on_resistance": r_on})
+    seg = res.segments
+    log = res.log
+    t = log["t"]
+    cum_u = np.concatenate(([0j], np.cumsum(applied_minus_commanded(res))))
+    cum_i = np.concatenate(([0j], np.cumsum(current_integral(res))))
+    k = np.searchsorted(seg["t"], t - 1e-12)  # segments strictly before each sample instant
+    ps, _ = res.state_at(t)
+    predicted = np.abs(ps - cum_u[k] + r_on * cum_i[k])
+    drift = np.abs(log["flux_est"] - np.abs(ps))
+    assert drift.max() > 0.01  # the corruption is large ...
+    assert np.max(np.abs(log["flux_est"] - predicted)) < 3e-5  # ... and exactly accounted for
+    ideal = run()
+    ps0, _ = ideal.state_at(ideal.log["t"])
+    assert np.max(np.abs(ideal.log["flux_est"] - np.abs(ps0))) < 2e-5  # the trapezoid's own error
+
+
+@numba.njit
+def _expected_per_period(plans, n, vdc, ts, td, vth, i_samples, out):
+    cs = np.zeros(1, CONTROLLER_STATE_DTYPE)
+    for k in range(1, n):
+        out[k] = expected_error(cs[0], plans[k - 1], plans[k], vdc, 0.0, ts, td, vth, i_samples[k - 1], i_samples[k])
+
+
+def _per_period(res):
+    sc = res.scenario
+    n, ts = sc.n_periods, sc.control.ts
+    expected = np.zeros(n, complex)
+    _expected_per_period(res.plans, n, VDC, ts, TD, sc.inverter.threshold_voltage, res.current_at(np.arange(n) * ts),
+                         expected)
+    actual = np.zeros(n, complex)
+    np.add.at(actual, np.floor(res.segments["t"] / ts + 1e-9).astype(int), applied_minus_commanded(res))
+    return expected[1:], actual[:-1]  # both over [t_{k−1}, t_k)
+
+
+@pytest.mark.parametrize("kind, agree", [("conventional", 1.0), ("shyu", 0.85)])
+def test_compensation_predicts_the_dead_time_volt_seconds(kind, agree):
+    """Dead time only: the compensation's expected error per period against the engine's applied −
+    commanded volt-seconds. Conventional DTC switches at the sample instant, where the current
+    sign is measured: every period agrees to 1e-9; Shyu switches inside the period, where the
+    sign comes from the straight line between two samples: wrong near zero crossings only
+    (measured 93 % of periods exact)."""
+    res = run(**{"control.kind": kind, "inverter.dead_time": TD})
+    expected, actual = _per_period(res)
+    scale = VDC * TD
+    exact = np.abs(expected - actual) < 1e-9 * scale
+    assert exact.mean() >= agree, exact.mean()
+    assert abs(expected.sum() - actual.sum()) <= 0.1 * np.abs(actual).sum()
+
+
+@pytest.mark.parametrize("kind", ["conventional", "shyu"])
+def test_compensation_removes_most_of_the_estimator_error(kind):
+    """Dead time 3 µs and 1.5 V drops: compensated, the flux estimate's error (against the true
+    flux at the samples) is ≥ 4× smaller (measured 9×)."""
+    real = {"control.kind": kind, "inverter.dead_time": TD, "inverter.threshold_voltage": 1.5}
+    plain = run(**real)
+    comp = run(**real, **{"control.deadtime_compensation": True})
+
+    def estimate_error(res):
+        ps, _ = res.state_at(res.log["t"])
+        return np.mean(np.abs(res.log["flux_est"] - np.abs(ps))[res.log.size // 2:])
+
+    assert estimate_error(comp) * 4 <= estimate_error(plain)
+
+
+def test_zero_estimator_start_keeps_the_initial_flux_as_offset():
+    """estimator_init = "zero" from the plant's steady state: the voltage model (a pure integrator)
+    carries the missing initial flux for ever: ψ̂ = ψ − ψ(0) at every sample, to the trapezoid's
+    error. The default "true" starts at ψ(0)."""
+    res = run(**{"control.estimator_init": "zero", "operation.duration": 0.02, "operation.settle": 0.01})
+    ps, _ = res.state_at(res.log["t"])
+    psi0 = res.segments["psi_s"][0]
+    assert res.log["flux_est"][0] == 0.0 and abs(psi0) > 0.6
+    assert np.max(np.abs(res.log["flux_est"] - np.abs(ps - psi0))) < 2e-5
+    true_start = run(**{"operation.duration": 0.02, "operation.settle": 0.01})
+    assert true_start.log["flux_est"][0] == pytest.approx(abs(psi0), rel=1e-12)
