@@ -3,6 +3,8 @@
 Prints the wall time per simulated second (JIT compile excluded), the real-time factor, and the
 ratio against a fixed-step 1 µs RK4 integration of the same drive (same compiled controller,
 compiled with numba too) run in the same process — the way a conventional simulator would do it.
+Then (issue #11) the cost of a real inverter — dead time 2 µs, threshold 1 V, on-resistance,
+minimum pulse — per period against the ideal one, for the period loop alone and with the metrics.
 
     python benchmarks/bench_core.py [--seconds 1.0] [--repeat 5]
 """
@@ -20,7 +22,7 @@ from dtclab.control.builtin import control_params, new_plans, new_samples
 from dtclab.control.dispatch import controller_step
 from dtclab.model.inverter import resolve_state, state_voltage
 from dtclab.common.records import CONTROLLER_STATE_DTYPE, LOG_DTYPE
-from dtclab.engine.simulation import initial_state
+from dtclab.engine.simulation import _Run, _run_compiled, initial_state
 
 
 @numba.njit(cache=True)
@@ -99,6 +101,41 @@ def main() -> None:
     print(f"ratio RK4 / dtclab  : {rk4 / ours:8.1f}")
     print(f"ripple factor       : dtclab {res.metrics['ripple_factor']:.4f}, RK4 {delta_rk4:.4f} "
           f"(RK4 switches only at 1 us steps, so it tracks the exact result closely here)")
+    real_inverter_cost(args.seconds, args.repeat)
+
+
+REAL_INVERTER = {"inverter.dead_time": 2e-6, "inverter.threshold_voltage": 1.0, "inverter.on_resistance": 0.01,
+                 "inverter.min_pulse": 0.5e-6}
+
+
+def _best(fn, repeat: int) -> float:
+    fn()  # compile (or load the cache)
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return min(times)
+
+
+def real_inverter_cost(seconds: float, repeat: int) -> None:
+    """Per-period cost of dead time and drops on conventional DTC, against the ideal inverter."""
+    doc = {"output.dt": 0.0, "operation.duration": seconds, "operation.settle": 0.1 * seconds}
+    ideal = dtclab.load_scenario(None, doc).resolved()
+    real = dtclab.load_scenario(None, {**doc, **REAL_INVERTER}).resolved()
+    loop = {}
+    whole = {}
+    for name, sc in (("ideal", ideal), ("real", real)):
+        loop[name] = _best(lambda: _run_compiled(_Run(sc, 3), None), repeat)
+        whole[name] = _best(lambda: dtclab.simulate(sc), repeat)
+    n = ideal.n_periods
+    res = dtclab.simulate(real)
+    print(f"real inverter (t_d 2 us, v_th 1 V, R_on, min pulse), conventional DTC, {n} periods:")
+    print(f"  period loop         : ideal {loop['ideal'] / n * 1e9:6.0f} ns, real {loop['real'] / n * 1e9:6.0f} ns "
+          f"per period, ratio {loop['real'] / loop['ideal']:.2f} (target <= 1.5)")
+    print(f"  run with metrics    : ideal {whole['ideal'] / n * 1e9:6.0f} ns, real {whole['real'] / n * 1e9:6.0f} ns "
+          f"per period, ratio {whole['real'] / whole['ideal']:.2f} (target <= 1.5)")
+    print(f"  segments per period : {res.segments.size / n:.2f} (ideal 1: each commutation adds an end of blanking)")
 
 
 if __name__ == "__main__":

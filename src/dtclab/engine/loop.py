@@ -36,18 +36,17 @@ def _advance(m, mech, p, seg, t0: float, h: float, state: int, u: complex, vdc: 
     if mech.enabled:
         new_s, new_r, w_end, omega_e = advance_coupled(m, mech, psi_s, psi_r, p.omega_m, u, h)
         p.omega_m = w_end
-    elif h == ts:
-        omega_e = mech.pp * p.omega_m
-        new_s, new_r = step(psi_s, psi_r, u, phi_ts, gain)
-    elif h == dcache[0]:
-        omega_e = mech.pp * p.omega_m
-        new_s, new_r = step(psi_s, psi_r, u, dcache[1], gain)
-    elif h == dcache[2]:
-        omega_e = mech.pp * p.omega_m
-        new_s, new_r = step(psi_s, psi_r, u, dcache[3], gain)
     else:
         omega_e = mech.pp * p.omega_m
-        new_s, new_r = step(psi_s, psi_r, u, transition_from(m, md, h), gain)
+        if h == ts:
+            phi = phi_ts
+        elif h == dcache[0]:
+            phi = dcache[1]
+        elif h == dcache[2]:
+            phi = dcache[3]
+        else:
+            phi = transition_from(m, md, h)
+        new_s, new_r = step(psi_s, psi_r, u, phi, gain)
     r = seg[p.n_segments]
     r.t = t0
     r.dt = h

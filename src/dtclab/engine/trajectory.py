@@ -35,6 +35,7 @@ _X, _W = np.polynomial.legendre.leggauss(GAUSS_POINTS)
 GAUSS_X = np.ascontiguousarray(_X)
 GAUSS_W = np.ascontiguousarray(_W)
 _H_RHO = 0.25  # sub-interval length × eigenvalue bound
+_SLOTS = 4  # (offset, length) pairs whose node transition matrices gauss_nodes keeps
 
 
 @numba.njit(cache=True)
@@ -81,8 +82,9 @@ def gauss_nodes(m, seg, t_a: float, t_b: float, gx, gw):
 
     Returns ``(t, w, ψ_s, |ψ_s|, T, i_s)``: node times [s], weights [s], stator flux and its
     magnitude [Wb], torque [N·m], stator current [A]. Quantities that depend only on the speed (equilibrium gain, eigenvalue
-    bound, the modes of ``e^{At}``) and the node transition matrices are reused while the (speed, segment offset,
-    sub-interval length) repeat, which makes fixed-length plans (hysteresis DTC) cheap.
+    bound, the modes of ``e^{At}``) are reused while the speed stays the same, and the node transition matrices of
+    the last few (segment offset, sub-interval length) pairs while they recur, which makes fixed-length plans
+    (hysteresis DTC, also with the dead time's two pieces per switching period) cheap.
     """
     nseg = seg.shape[0]
     nq = gx.shape[0]
@@ -103,9 +105,10 @@ def gauss_nodes(m, seg, t_a: float, t_b: float, gx, gw):
     fl = np.empty(count * nq)
     tq = np.empty(count * nq)
     cur = np.empty(count * nq, np.complex128)
-    phis = np.empty((nq, 4), np.complex128)
-    key_off = np.nan
-    key_len = np.nan
+    phis = np.empty((_SLOTS, nq, 4), np.complex128)
+    key_off = np.full(_SLOTS, np.nan)
+    key_len = np.full(_SLOTS, np.nan)
+    victim = 0
     w_key = np.nan
     gain = (0j, 0j)
     md = modes(m, 0.0)
@@ -121,7 +124,7 @@ def gauss_nodes(m, seg, t_a: float, t_b: float, gx, gw):
             hmax = _H_RHO / _spectral_bound(m, w_key)
             gain = equilibrium_gain(m, w_key)
             md = modes(m, w_key)
-            key_off = np.nan
+            key_off[:] = np.nan
         nsub = int(np.ceil((hi - lo) / hmax))
         h = (hi - lo) / nsub
         u = r.u
@@ -132,18 +135,25 @@ def gauss_nodes(m, seg, t_a: float, t_b: float, gx, gw):
         for s in range(nsub):
             a = lo + s * h
             off = a - r.t
-            if not (off == key_off and h == key_len):
+            c = -1
+            for slot in range(_SLOTS):
+                if off == key_off[slot] and h == key_len[slot]:
+                    c = slot
+                    break
+            if c < 0:
+                c = victim
+                victim = (victim + 1) % _SLOTS
                 for j in range(nq):
                     p = transition_from(m, md, off + 0.5 * h * (gx[j] + 1.0))
-                    phis[j, 0] = p[0]
-                    phis[j, 1] = p[1]
-                    phis[j, 2] = p[2]
-                    phis[j, 3] = p[3]
-                key_off = off
-                key_len = h
+                    phis[c, j, 0] = p[0]
+                    phis[c, j, 1] = p[1]
+                    phis[c, j, 2] = p[2]
+                    phis[c, j, 3] = p[3]
+                key_off[c] = off
+                key_len[c] = h
             for j in range(nq):
-                x_s = eq_s + phis[j, 0] * es + phis[j, 1] * er
-                x_r = eq_r + phis[j, 2] * es + phis[j, 3] * er
+                x_s = eq_s + phis[c, j, 0] * es + phis[c, j, 1] * er
+                x_r = eq_r + phis[c, j, 2] * es + phis[c, j, 3] * er
                 ps[q] = x_s
                 fl[q] = abs(x_s)
                 tq[q] = torque(m, x_s, x_r)
