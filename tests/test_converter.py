@@ -305,22 +305,24 @@ def test_min_pulse_merges_short_commands_into_their_predecessor():
              [(1, 40e-6), (2, short), (0, TS - 40e-6 - short)],  # active pulse in a zero → dropped
              [(0, short), (3, TS - 2 * short), (0, short)],  # both zero pieces dropped (3 continues)
              [(3, TS)],
-             [(4, 50e-6), (0, short), (4, TS - 50e-6 - short)]]  # a short zero notch in 4 → dropped
+             [(4, 50e-6), (0, short), (4, TS - 50e-6 - short)],  # a short zero notch in 4 → dropped
+             [(5, short), (0, TS - short)]]  # a short first pulse: the previous period's 4 continues
     merged = [[(0, TS)],
               [(1, 40e-6 + short), (0, TS - 40e-6 - short)],
               [(0, short), (3, TS - short)],  # the leading zero is no change (000 in force): kept
               [(3, TS)],
-              [(4, TS)]]
-    kw = {"operation.duration": 5 * TS, "operation.settle": 0.0, "control.delay": 0,
+              [(4, TS)],
+              [(4, short), (0, TS - short)]]
+    kw = {"operation.duration": 6 * TS, "operation.settle": 0.0, "control.delay": 0,
           "inverter.dead_time": 0.0, "inverter.threshold_voltage": 0.0}
     a = dtclab.simulate(scenario(**kw, **{"inverter.min_pulse": mp}), controller=PlanReplay(plans, 0))
     b = dtclab.simulate(scenario(**kw), controller=PlanReplay(merged, 0))
-    t = np.linspace(0, 5 * TS, 2001)
+    t = np.linspace(0, 6 * TS, 2401)
     assert np.allclose(a.current_at(t), b.current_at(t), rtol=0, atol=1e-12)
     assert a.metrics["switching_frequency_hz"] == b.metrics["switching_frequency_hz"]
-    dur = np.diff(np.append(a.segments["t"], 5 * TS))
+    dur = np.diff(np.append(a.segments["t"], 6 * TS))
     changes = np.flatnonzero(np.diff(a.segments["state"]) != 0) + 1
-    held = np.diff(np.append(a.segments["t"][changes], 5 * TS))
+    held = np.diff(np.append(a.segments["t"][changes], 6 * TS))
     assert held.min() >= mp and dur.min() > 0
     # the plans as executed (what the estimator integrates) are the merged ones
     p2 = a.plans[2]
@@ -328,6 +330,19 @@ def test_min_pulse_merges_short_commands_into_their_predecessor():
     # without the minimum pulse the short pulses switch: 2 legs × 2 per short active pulse …
     c = dtclab.simulate(scenario(**kw), controller=PlanReplay(plans, 0))
     assert c.metrics["switching_frequency_hz"] > a.metrics["switching_frequency_hz"]
+
+
+def test_python_loop_gets_the_same_inverter_as_the_compiled_loop():
+    """A built-in controller driven through the plain-Python protocol sees the same inverter."""
+    from dtclab.control.builtin import BuiltinController, control_params
+
+    sc = scenario(**{"control.kind": "shyu", "control.ts": 133e-6, "operation.duration": 0.01}).resolved()
+    fast = dtclab.simulate(sc)
+    slow = dtclab.simulate(sc, controller=BuiltinController(control_params(sc, fast.segments["psi_s"][0]),
+                                                            sc.sample_times))
+    assert np.array_equal(fast.segments["state"], slow.segments["state"])
+    assert np.array_equal(fast.segments["u"], slow.segments["u"])
+    assert np.allclose(fast.segments["psi_s"], slow.segments["psi_s"], rtol=0, atol=1e-12)
 
 
 def test_inverter_keys_are_validated():

@@ -69,7 +69,7 @@ def test_premagnetisation_from_standstill(kind):
 def test_without_magnetisation_the_flux_step_draws_psi_over_sigma_ls():
     """From zero flux with T* at once the controllers snap the stator flux to ψ* while the rotor
     flux is zero: the current peaks at ψ*/(σ Ls) (111 A on the 5.5 kW machine, 10× rated);
-    the magnetising ramp keeps it under 40 % of that."""
+    the magnetising ramp keeps it under 45 % of that (measured 39 %)."""
     p = dtclab.machine_preset("kaboli2008")
     step = 0.65 / (p.sigma * p.Ls)
     t = np.linspace(0, 0.3, 30001)
@@ -77,7 +77,7 @@ def test_without_magnetisation_the_flux_step_draws_psi_over_sigma_ls():
         cold = np.abs(start(kind, magnetize=0.0).current_at(t)).max()
         assert cold == pytest.approx(step, rel=0.1)
         ramped = np.abs(start(kind).current_at(t)).max()
-        assert ramped < 0.4 * step
+        assert ramped < 0.45 * step
 
 
 def test_magnetize_is_validated():

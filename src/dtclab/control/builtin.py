@@ -71,6 +71,10 @@ def new_samples(sample_times) -> np.ndarray:
 class BuiltinController:
     """A built-in controller behind the plain-Python :class:`Controller` protocol.
 
+    Like any plain-Python controller it keeps the plans it issued: where ``inverter.min_pulse``
+    drops a command, its estimator integrates the plan as issued, while the compiled loop's
+    integrates the plan as executed (``Result.plans``).
+
     Parameters
     ----------
     params : ControlParams

@@ -7,6 +7,13 @@ switching state, speed), and the samples are handed to the controller:
 * ``delay = 1`` (a DSP): the samples of period k produce plan k+1;
 * ``delay = 0`` (ideal): the single sample at ``t_k`` produces plan k, applied at once.
 
+With a real inverter (:mod:`dtclab.model.converter`: dead time, threshold voltage) segments are
+also split at every inverter event — each command and each end of blanking — so the voltage is
+constant on every piece and propagation stays exact; each segment records the commanded state
+(commutation counts are those of the commands) and the voltage actually applied. Commands shorter
+than ``inverter.min_pulse`` are merged into their predecessor before the period runs
+(:mod:`dtclab.model.pulses`). With the ideal inverter the engine takes its original fast path.
+
 The recorded segments *are* the exact piecewise solution: dense output and metrics are evaluated
 from them afterwards (:mod:`dtclab.engine.trajectory`), so the hot loop does nothing else. Per-period
 functions take records, not arrays (see :mod:`dtclab.common.records`).
