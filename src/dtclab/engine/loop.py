@@ -79,75 +79,60 @@ def take_sample(m, sens, p, smp, j: int) -> None:
 
 
 @numba.njit(cache=True, inline="always")
-def _execute_ideal(k: int, m, mech, sens, vdc: float, ts: float, delay: int, smp, plan, p, seg,
-                   phi_ts, gain, md, dcache) -> None:
-    """:func:`execute_period` with an ideal inverter: segments split at the plan's switching
-    instants and the sample instants only."""
+def _ideal_segment(k: int, m, mech, sens, vdc: float, ts: float, smp, p, seg, t_in: float, t_end: float, j: int,
+                   state: int, phi_ts, gain, md, dcache):
+    """One plan segment ``[t_in, t_end)`` with an ideal inverter, split at the sample instants only.
+    Returns the new ``(t_in, j)`` (time reached, next sample)."""
     t_k = k * ts
     ns = smp.n
-    j = ns if delay == 0 else 0
-    t_in = 0.0
-    n = plan.n
-    for s in range(n):
-        t_end = plan_segment_end(plan, s, t_in, ts)
-        if t_end <= t_in:
-            continue  # an empty segment applies nothing and must not steer the zero-vector choice
-        state = resolve_state(plan.vec[s], p.switch_state)
-        p.switch_state = state
-        u = state_voltage(state, vdc)
-        while j < ns and smp.t[j] < t_end:
-            if smp.t[j] > t_in:
-                _advance(m, mech, p, seg, t_k + t_in, smp.t[j] - t_in, state, u, vdc, ts, phi_ts, gain, md, dcache)
-                t_in = smp.t[j]
-            take_sample(m, sens, p, smp, j)
-            j += 1
-        if t_end > t_in:
-            _advance(m, mech, p, seg, t_k + t_in, t_end - t_in, state, u, vdc, ts, phi_ts, gain, md, dcache)
-            t_in = t_end
+    p.switch_state = state
+    u = state_voltage(state, vdc)
+    while j < ns and smp.t[j] < t_end:
+        if smp.t[j] > t_in:
+            _advance(m, mech, p, seg, t_k + t_in, smp.t[j] - t_in, state, u, vdc, ts, phi_ts, gain, md, dcache)
+            t_in = smp.t[j]
+        take_sample(m, sens, p, smp, j)
+        j += 1
+    if t_end > t_in:
+        _advance(m, mech, p, seg, t_k + t_in, t_end - t_in, state, u, vdc, ts, phi_ts, gain, md, dcache)
+        t_in = t_end
+    return t_in, j
 
 
 @numba.njit(cache=True, inline="always")
-def _execute_events(k: int, m, mech, sens, inv, vdc: float, ts: float, delay: int, smp, plan, p, seg,
-                    phi_ts, gain, md, dcache) -> None:
-    """:func:`execute_period` with dead time and threshold voltage (:mod:`dtclab.model.converter`).
+def _event_segment(k: int, m, mech, sens, inv, vdc: float, ts: float, smp, p, seg, t_in: float, t_end: float,
+                   j: int, state: int, phi_ts, gain, md, dcache):
+    """One plan segment ``[t_in, t_end)`` with dead time and threshold voltage
+    (:mod:`dtclab.model.converter`), split at every inverter event and sample instant.
 
-    Segments are split at every inverter event — each command (plan-segment start) and each end
-    of blanking — and at the sample instants; between two of them every pole voltage is constant.
-    At a command the current signs are taken and the legs it changes are blanked (not at t = 0);
-    at an end of blanking the signs are taken again. Blanking ends are offsets from the period
-    start, carried into the next period (a blanking interval may cross the period end).
+    The command at ``t_in`` is an inverter event: the current signs are taken and the legs it
+    changes are blanked (not at t = 0); every end of blanking is another (signs taken again).
+    Between two events every pole voltage is constant. Blanking ends are offsets from the period
+    start and may lie beyond it (carried into the next period). Returns the new ``(t_in, j)``.
     """
     t_k = k * ts
     ns = smp.n
-    j = ns if delay == 0 else 0
-    t_in = 0.0
-    n = plan.n
-    for s in range(n):
-        t_end = plan_segment_end(plan, s, t_in, ts)
-        if t_end <= t_in:
-            continue
-        state = resolve_state(plan.vec[s], p.switch_state)
-        take_signs(p, stator_current(m, p.psi_s, p.psi_r))
-        if inv.dead_time > 0.0 and p.n_segments > 0:  # nothing is blanked at t = 0
-            start_blanking(p, inv.dead_time, p.switch_state, state, t_in)
-        p.switch_state = state
-        while t_in < t_end:
-            t_next = t_end
-            t_blank = next_blank_end(p, t_in)
-            if t_blank < t_next:
-                t_next = t_blank
-            if j < ns and smp.t[j] < t_next:
-                t_next = smp.t[j]
-            if t_next > t_in:
-                u = pole_voltage(p, inv.v_th, vdc, t_in)
-                _advance(m, mech, p, seg, t_k + t_in, t_next - t_in, state, u, vdc, ts, phi_ts, gain, md, dcache)
-                t_in = t_next
-            if t_blank == t_in:  # an end of blanking: an inverter event
-                take_signs(p, stator_current(m, p.psi_s, p.psi_r))
-            while j < ns and smp.t[j] <= t_in:
-                take_sample(m, sens, p, smp, j)
-                j += 1
-    shift_blanking(p, ts)
+    take_signs(p, stator_current(m, p.psi_s, p.psi_r))
+    if inv.dead_time > 0.0 and p.n_segments > 0:  # nothing is blanked at t = 0
+        start_blanking(p, inv.dead_time, p.switch_state, state, t_in)
+    p.switch_state = state
+    while t_in < t_end:
+        t_next = t_end
+        t_blank = next_blank_end(p, t_in)
+        if t_blank < t_next:
+            t_next = t_blank
+        if j < ns and smp.t[j] < t_next:
+            t_next = smp.t[j]
+        if t_next > t_in:
+            u = pole_voltage(p, inv.v_th, vdc, t_in)
+            _advance(m, mech, p, seg, t_k + t_in, t_next - t_in, state, u, vdc, ts, phi_ts, gain, md, dcache)
+            t_in = t_next
+        if t_blank == t_in:  # an end of blanking: an inverter event
+            take_signs(p, stator_current(m, p.psi_s, p.psi_r))
+        while j < ns and smp.t[j] <= t_in:
+            take_sample(m, sens, p, smp, j)
+            j += 1
+    return t_in, j
 
 
 @numba.njit(cache=True, inline="always")
@@ -177,10 +162,21 @@ def execute_period(k: int, m, mech, sens, inv, vdc: float, ts: float, delay: int
     """
     if inv.min_pulse > 0.0:
         drop_short_pulses(plan, ts, inv.min_pulse, p.switch_state)
-    if inv.events == 0:
-        _execute_ideal(k, m, mech, sens, vdc, ts, delay, smp, plan, p, seg, phi_ts, gain, md, dcache)
-    else:
-        _execute_events(k, m, mech, sens, inv, vdc, ts, delay, smp, plan, p, seg, phi_ts, gain, md, dcache)
+    j = smp.n if delay == 0 else 0
+    t_in = 0.0
+    for s in range(plan.n):
+        t_end = plan_segment_end(plan, s, t_in, ts)
+        if t_end <= t_in:
+            continue  # an empty segment applies nothing and must not steer the zero-vector choice
+        state = resolve_state(plan.vec[s], p.switch_state)
+        if inv.events == 0:
+            t_in, j = _ideal_segment(k, m, mech, sens, vdc, ts, smp, p, seg, t_in, t_end, j, state, phi_ts, gain,
+                                     md, dcache)
+        else:
+            t_in, j = _event_segment(k, m, mech, sens, inv, vdc, ts, smp, p, seg, t_in, t_end, j, state, phi_ts,
+                                     gain, md, dcache)
+    if inv.events != 0:
+        shift_blanking(p, ts)
 
 
 @numba.njit(cache=True)
