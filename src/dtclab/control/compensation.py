@@ -52,7 +52,7 @@ def sign_integral(f0: float, f1: float, h: float) -> float:
     return sign_of(f0) * tc + sign_of(f1) * (h - tc)
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def expected_error(cs, plan_prev, plan_cur, vdc: float, t1: float, ts: float, dead_time: float, v_th: float,
                    i_prev: complex, i_now: complex) -> complex:
     """Expected applied − commanded volt-seconds [V·s] over ``[t_{k−1} + t1, t_k + t1)``.

@@ -37,7 +37,7 @@ def magnetizing_flux_ref(flux_ref: float, magnetize: float, t: float) -> float:
     return flux_ref if t >= ramp else flux_ref * t / ramp
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def magnetize_step(cp, cs, k: int, smp, vdc: float, plan_prev, plan_cur, plan_out, log_row) -> None:
     """One magnetising period: flux comparator only, the flux's own-sector vector or a zero vector."""
     i1 = smp.i_s[0]

@@ -92,14 +92,14 @@ def phase_current(i_s: complex, leg: int) -> float:
     return (i_s * _A).real
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def take_signs(p, i_s: complex) -> None:
     """An inverter event: take and hold the three phase-current signs (``p.sign``)."""
     for x in range(3):
         p.sign[x] = sign_of(phase_current(i_s, x))
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def start_blanking(p, dead_time: float, old_state: int, new_state: int, t: float) -> None:
     """Blank every leg whose command changes from ``old_state`` to ``new_state`` at offset ``t`` [s]
     until ``t + dead_time``, in state ``(1 − sign)/2`` (signs just taken)."""
@@ -110,7 +110,7 @@ def start_blanking(p, dead_time: float, old_state: int, new_state: int, t: float
             p.blank_q[x] = 0.5 * (1.0 - p.sign[x])
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def next_blank_end(p, t: float) -> float:
     """The earliest end of blanking after offset ``t`` [s], or +inf."""
     e = math.inf
@@ -121,14 +121,14 @@ def next_blank_end(p, t: float) -> float:
     return e
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def shift_blanking(p, ts: float) -> None:
     """Move the blanking ends to the next period's time origin (offsets −ts)."""
     for x in range(3):
         p.blank_end[x] -= ts
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def pole_voltage(p, v_th: float, vdc: float, t: float) -> complex:
     """Space vector ``2/3 (v_a + a v_b + a² v_c)`` [V] of the pole voltages ``Vdc·q − v_th·sign(i)``
     from offset ``t`` [s] to the next event: blanked legs in their blanking state, the others in
