@@ -115,7 +115,7 @@ def test_dead_time_and_threshold_match_solve_ivp(delay, samples, r_on):
     ours = res.current_at(t)
     theirs = evaluate(pieces, t)
     err = np.max(np.abs(ours - theirs)) / np.max(np.abs(theirs))
-    assert err <= 1e-8, err
+    assert err <= 1e-8, err  # the issue's bound; measured 1e-13 (solve_ivp's rtol 1e-12)
     # the applied voltage of every segment is the reference legs' voltage on that piece
     seg = res.segments
     starts = np.array([p[0] for p in pieces])
@@ -249,7 +249,7 @@ def test_volt_second_error_per_blanked_leg_is_analytic():
 
 def test_energy_balance_with_inverter_losses():
     """DC-link energy = device losses (threshold v_th·sign(i)·i and on-resistance R_on·i² per phase)
-    + copper losses + mechanical work + change of magnetic energy, to 1e-6, with the poles' states
+    + copper losses + mechanical work + change of magnetic energy, to 1e-10, with the poles' states
     (blanking included) from the reference legs and the machine's state from the engine."""
     td, vth, r_on, vdc = 3e-6, 1.5, 0.08, 540.0
     sc = scenario(**{"control.kind": "shyu", "control.delay": 1, "inverter.on_resistance": r_on,
@@ -292,7 +292,8 @@ def test_energy_balance_with_inverter_losses():
     d_mag = magnetic_energy(machine, ps1[0], pr1[0]) - magnetic_energy(machine, ps0[0], pr0[0])
     residual = e_dc - e_dev - e_cu - e_mech - d_mag
     assert e_dev > 1e-3 * e_dc  # the device losses are not negligible here
-    assert abs(residual) <= 1e-6 * abs(e_dc), residual / e_dc
+    # (issue #11 asks for 1e-6; measured 2e-14)
+    assert abs(residual) <= 1e-10 * abs(e_dc), residual / e_dc
 
 
 def test_min_pulse_merges_short_commands_into_their_predecessor():

@@ -80,19 +80,19 @@ def _per_period(res):
     return expected[1:], actual[:-1]  # both over [t_{k−1}, t_k)
 
 
-@pytest.mark.parametrize("kind, agree", [("conventional", 1.0), ("shyu", 0.85)])
-def test_compensation_predicts_the_dead_time_volt_seconds(kind, agree):
+@pytest.mark.parametrize("kind, agree, total", [("conventional", 1.0, 1e-9), ("shyu", 0.85, 1e-2)])
+def test_compensation_predicts_the_dead_time_volt_seconds(kind, agree, total):
     """Dead time only: the compensation's expected error per period against the engine's applied −
     commanded volt-seconds. Conventional DTC switches at the sample instant, where the current
     sign is measured: every period agrees to 1e-9; Shyu switches inside the period, where the
     sign comes from the straight line between two samples: wrong near zero crossings only
-    (measured 93 % of periods exact)."""
+    (measured 93 % of periods exact, the run's total within 0.24 %)."""
     res = run(**{"control.kind": kind, "inverter.dead_time": TD})
     expected, actual = _per_period(res)
     scale = VDC * TD
     exact = np.abs(expected - actual) < 1e-9 * scale
     assert exact.mean() >= agree, exact.mean()
-    assert abs(expected.sum() - actual.sum()) <= 0.1 * np.abs(actual).sum()
+    assert abs(expected.sum() - actual.sum()) <= total * np.abs(actual).sum()
 
 
 @pytest.mark.parametrize("kind", ["conventional", "shyu"])

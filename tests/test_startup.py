@@ -59,8 +59,8 @@ def test_premagnetisation_from_standstill(kind):
     assert np.max(np.abs(log["flux_est"] - np.abs(ps_log))) < 1e-3
     # then the torque: the shaft accelerates from standstill
     after = np.linspace(MAG + 0.02, 0.3, 20000)
-    if kind == "shyu":  # deadbeat duty ratio: mean torque on T* (measured 0.02 %)
-        assert res.torque_at(after).mean() == pytest.approx(T_REF, rel=0.01)
+    if kind == "shyu":  # deadbeat duty ratio: mean torque on T* (measured 0.016 %)
+        assert res.torque_at(after).mean() == pytest.approx(T_REF, rel=2e-3)
     else:  # hysteresis at a one-period delay: above T*, inside the band's reach
         assert T_REF < res.torque_at(after).mean() < T_REF + 4 * res.scenario.control.torque_band
     assert res.final_speed > 50.0
