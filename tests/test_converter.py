@@ -32,11 +32,13 @@ class PlanReplay:
 
     def __init__(self, plans, delay=1, sample_times=(0.0,)):
         self.plans, self.delay, self.sample_times = plans, delay, sample_times
+        self.seen = []  # (sample instants, measured currents) of every period
 
     def reset(self, ts, n_periods):
-        pass
+        self.seen = []
 
     def plan(self, m):
+        self.seen.append((m.t + np.asarray(m.sample_times), m.i_s))
         return self.plans[min(m.k + self.delay, len(self.plans) - 1)]
 
 
@@ -107,7 +109,8 @@ def test_dead_time_and_threshold_match_solve_ivp(delay, samples, r_on):
     plans = random_plans(120, td, rng, sample=samples[-1] if len(samples) > 1 else None)
     sc = scenario(**{"control.delay": delay, "control.sample_times": list(samples),
                      "inverter.on_resistance": r_on})
-    res = dtclab.simulate(sc, controller=PlanReplay(plans, delay, samples))
+    replay_ctl = PlanReplay(plans, delay, samples)
+    res = dtclab.simulate(sc, controller=replay_ctl)
     commands = commands_of(plans)
     base = dtclab.machine_preset("kaboli2008")
     pieces = reference_current(res, commands, machine=replace(base, Rs=base.Rs + r_on))
@@ -122,6 +125,10 @@ def test_dead_time_and_threshold_match_solve_ivp(delay, samples, r_on):
     k = np.searchsorted(starts, seg["t"] + 1e-12, side="right") - 1
     u_ref = np.array([pieces[i][2] for i in k])
     assert np.max(np.abs(seg["u"] - u_ref)) <= 1e-9 * sc.inverter.vdc
+    # the controller measured the current at its sample instants (also inside blanking intervals)
+    t_s = np.concatenate([ts for ts, _ in replay_ctl.seen])
+    i_meas = np.concatenate([i for _, i in replay_ctl.seen])
+    assert np.max(np.abs(i_meas - evaluate(pieces, t_s))) <= 1e-8 * np.max(np.abs(theirs))
     # coverage: the cases the plans were made to provoke did occur
     changes = [(t_c, st ^ prev) for (t_c, st), (_, prev) in zip(commands[1:], commands) if st != prev]
     offsets = [t_c - math.floor(t_c / TS + 1e-9) * TS for t_c, _ in changes]
