@@ -23,15 +23,15 @@ import numba
 import numpy as np
 
 import dtclab
-from dtclab.common.records import CONTROLLER_STATE_FIELDS
+from dtclab.common.records import CONTROLLER_STATE_FIELDS, ESTIMATOR_FIELDS
 from dtclab.control.estimators import estimate_flux, rotor_flux_from
 from dtclab.control.prediction import advance_period, free_response, refresh_speed
 from dtclab.model.inverter import vector_voltage
 
-#: The controller's memory: the fields dtclab's flux estimator (``started``, ``psi_hat``,
-#: ``i_prev``) and model cache (``pc_*``: the one-period transition matrix and forced response of
-#: the controller's model at the last speed) work on, and the voltage of the plan in flight.
-_USED = ("started", "psi_hat", "i_prev", "pc_ready", "pc_omega", "pc_modes", "pc_gain", "pc_phi", "pc_force")
+#: The controller's memory: the fields dtclab's flux estimator (``ESTIMATOR_FIELDS``) and model
+#: cache (``pc_*``: the one-period transition matrix and forced response of the controller's model
+#: at the last speed) work on, and the voltage of the plan in flight.
+_USED = ESTIMATOR_FIELDS + ("pc_ready", "pc_omega", "pc_modes", "pc_gain", "pc_phi", "pc_force")
 MPC_STATE = np.dtype([f for f in CONTROLLER_STATE_FIELDS if f[0] in _USED] + [("u_flight", np.complex128)])
 
 

@@ -45,9 +45,10 @@ SEGMENT_DTYPE = np.dtype(
     [
         ("t", np.float64),  # start time [s]
         ("dt", np.float64),  # duration [s]
-        ("state", np.int64),  # switching state 0…7 (4·Sa + 2·Sb + Sc)
+        ("state", np.int64),  # commanded switching state 0…7 (4·Sa + 2·Sb + Sc)
         ("vdc", np.float64),  # DC-link voltage [V]
         ("omega_e", np.float64),  # electrical rotor speed used on the segment [rad/s]
+        ("u", np.complex128),  # stator voltage actually applied [V]: the state's, or with dead time and drops
         ("psi_s", np.complex128),  # stator flux at the start [Wb]
         ("psi_r", np.complex128),  # rotor flux at the start [Wb]
     ]
@@ -105,8 +106,15 @@ CONTROLLER_STATE_FIELDS = [
     ("mp_cost", np.float64, (MAX_HORIZON + 1,)),  # cost so far
     ("mp_v", np.int64, (MAX_HORIZON + 1,)),  # candidate being tried
     ("mp_seq", np.int64, (MAX_HORIZON,)),  # best sequence found
+    # dead-time compensation of the flux estimator (control/compensation.py)
+    ("cmd_state", np.int64),  # commanded state at the start of the last plan walked
+    ("cmd_walked", np.int64),  # 0 until the first plan has been walked
 ]
 CONTROLLER_STATE_DTYPE = np.dtype(CONTROLLER_STATE_FIELDS)
+#: The fields of :data:`CONTROLLER_STATE_FIELDS` that dtclab's flux estimator
+#: (:func:`dtclab.control.estimators.estimate_flux`, with its dead-time compensation) reads and
+#: writes: a compiled user controller that calls it declares at least these.
+ESTIMATOR_FIELDS = ("started", "psi_hat", "i_prev", "cmd_state", "cmd_walked")
 
 #: Plant state carried between periods by the engine.
 PLANT_STATE_DTYPE = np.dtype(
@@ -114,7 +122,11 @@ PLANT_STATE_DTYPE = np.dtype(
         ("psi_s", np.complex128),
         ("psi_r", np.complex128),
         ("omega_m", np.float64),  # mechanical speed [rad/s]
-        ("switch_state", np.int64),
+        ("switch_state", np.int64),  # commanded switching state in force
         ("n_segments", np.int64),
+        # the inverter's non-idealities (model.converter), per leg a, b, c
+        ("blank_end", np.float64, (3,)),  # end of the leg's blanking, offset from the period start [s]
+        ("blank_q", np.float64, (3,)),  # the leg's state while blanked: 0, 1/2 or 1
+        ("sign", np.float64, (3,)),  # phase-current signs taken at the last inverter event
     ]
 )

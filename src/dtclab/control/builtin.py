@@ -57,6 +57,10 @@ def control_params(scenario, psi_hat0: complex = 0j) -> ControlParams:
         switching_weight=float(c.switching_weight),
         torque_nom=float(machine.T_nom),
         flux_nom=float(machine.psi_nom),
+        deadtime_compensation=int(c.deadtime_compensation),
+        dead_time=float(scenario.inverter.dead_time),
+        v_th=float(scenario.inverter.threshold_voltage),
+        magnetize=float(scenario.operation.magnetize),
     )
 
 
@@ -81,6 +85,10 @@ def new_samples(sample_times) -> np.ndarray:
 
 class BuiltinController:
     """A built-in controller behind the plain-Python :class:`Controller` protocol.
+
+    Like any plain-Python controller it keeps the plans it issued: where ``inverter.min_pulse``
+    drops a command, its estimator integrates the plan as issued, while the compiled loop's
+    integrates the plan as executed (``Result.plans``).
 
     Parameters
     ----------

@@ -74,6 +74,13 @@ class ControlParams(NamedTuple):
         MPTC cost weights of the normalised flux error and of each commutation [-].
     torque_nom, flux_nom : float
         MPTC normalisation: the machine's nominal torque [N·m] and flux [Wb].
+    deadtime_compensation : int
+        1: the flux estimator adds the expected volt-second error of the dead time and the
+        threshold voltage (:mod:`dtclab.control.compensation`); 0: it integrates the commands.
+    dead_time, v_th : float
+        The inverter's dead time [s] and threshold voltage [V] as the compensation assumes them.
+    magnetize : float
+        Pre-magnetisation time [s] from t = 0 (:mod:`dtclab.control.magnetize`), 0 for none.
     """
 
     kind: int
@@ -99,3 +106,7 @@ class ControlParams(NamedTuple):
     switching_weight: float = 0.0
     torque_nom: float = 1.0
     flux_nom: float = 1.0
+    deadtime_compensation: int = 0
+    dead_time: float = 0.0
+    v_th: float = 0.0
+    magnetize: float = 0.0
