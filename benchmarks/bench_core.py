@@ -86,7 +86,7 @@ def main() -> None:
         cp = control_params(sc, initial_state(sc)[0])
         ps, pr = initial_state(sc)
         return rk4_drive(n, 133, m, omega_e, sc.inverter.vdc, cp, np.zeros(1, CONTROLLER_STATE_DTYPE),
-                         new_samples(sc.sample_times), new_plans(n, sc.control.ts), np.zeros(n, LOG_DTYPE),
+                         new_samples(sc.sample_times, sc.flux_ref), new_plans(n, sc.control.ts), np.zeros(n, LOG_DTYPE),
                          ps, pr, sc.operation.settle)
 
     rk4_once()

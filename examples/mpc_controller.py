@@ -51,7 +51,7 @@ def mpc_step(cp, cs, k, torque_ref, smp, vdc, omega_m, plan_prev, plan_cur, plan
         u = vector_voltage(v, vdc)
         ps = free_s + cs.pc_force[0] * u
         e_t = (torque_ref - m.kt * (ps * np.conj(free_r + cs.pc_force[1] * u)).imag) / cp.torque_nom
-        e_f = (cp.flux_ref - abs(ps)) / cp.flux_nom
+        e_f = (smp.flux_ref - abs(ps)) / cp.flux_nom
         cost = e_t * e_t + cp.flux_weight * e_f * e_f
         if cost < best_cost:
             best = v

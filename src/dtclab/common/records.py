@@ -37,6 +37,7 @@ SAMPLES_DTYPE = np.dtype(
         ("i_s", np.complex128, (MAX_SAMPLES,)),
         ("psi_true", np.complex128, (MAX_SAMPLES,)),
         ("omega_m", np.float64),  # measured mechanical speed at the first sample [rad/s]
+        ("flux_ref", np.float64),  # stator-flux reference of the period [Wb], written by the engine (field weakening)
     ]
 )
 
@@ -76,6 +77,7 @@ LOG_DTYPE = np.dtype(
         ("i_pred", np.complex128),  # current the decision used (predicted for t_apply) [A]
         ("vs_ref", np.complex128),  # DTC-SVM, deadbeat: volt-seconds asked of the modulator [V·s]
         ("cost", np.float64),  # MPTC: horizon cost of the sequence chosen [-]
+        ("flux_ref", np.float64),  # ψ* the controller was given [Wb] (samples' flux_ref)
     ]
 )
 
@@ -128,5 +130,17 @@ PLANT_STATE_DTYPE = np.dtype(
         ("blank_end", np.float64, (3,)),  # end of the leg's blanking, offset from the period start [s]
         ("blank_q", np.float64, (3,)),  # the leg's state while blanked: 0, 1/2 or 1
         ("sign", np.float64, (3,)),  # phase-current signs taken at the last inverter event
+        # the shaft's load (operation.load_steps, model.mechanics)
+        ("load", np.float64),  # load torque setting in force [N·m]
+        ("load_next", np.int64),  # index of the next load step not yet applied
+    ]
+)
+
+#: State of the discrete speed controller (:mod:`dtclab.control.speed`), carried between periods.
+SPEED_STATE_DTYPE = np.dtype(
+    [
+        ("integral", np.float64),  # integral part of the PI output [N·m]
+        ("torque_ref", np.float64),  # T* of the last update, held until the next [N·m]
+        ("i_ref", np.int64),  # index of the speed reference in force
     ]
 )

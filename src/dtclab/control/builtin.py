@@ -7,6 +7,8 @@ so the same decision code can be driven by the Python loop a user controller use
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ..common.records import CONTROLLER_STATE_DTYPE, LOG_DTYPE, PLAN_DTYPE, SAMPLES_DTYPE
@@ -75,11 +77,13 @@ def new_plans(n_periods: int, ts: float) -> np.ndarray:
     return plans
 
 
-def new_samples(sample_times) -> np.ndarray:
-    """A one-record samples buffer with the sample instants filled in."""
+def new_samples(sample_times, flux_ref: float) -> np.ndarray:
+    """A one-record samples buffer with the sample instants and the flux reference [Wb] filled in
+    (the engine rewrites ``flux_ref`` each period when field weakening is on)."""
     smp = np.zeros(1, SAMPLES_DTYPE)
     smp[0]["n"] = len(sample_times)
     smp[0]["t"][: len(sample_times)] = sample_times
+    smp[0]["flux_ref"] = flux_ref
     return smp
 
 
@@ -108,7 +112,7 @@ class BuiltinController:
         """Clear the estimator and comparator memory for a run of ``n_periods`` periods."""
         self.state = np.zeros(1, CONTROLLER_STATE_DTYPE)
         self.plans = new_plans(max(n_periods, 1), ts)
-        self.samples = new_samples(self.sample_times)
+        self.samples = new_samples(self.sample_times, self.params.flux_ref)
         self.log = np.zeros(max(n_periods, 1), LOG_DTYPE)
 
     def plan(self, measurement: Measurement) -> list[tuple[int, float]]:
@@ -117,6 +121,8 @@ class BuiltinController:
         n = len(self.sample_times)
         self.samples["i_s"][0, :n] = measurement.i_s
         self.samples["psi_true"][0, :n] = measurement.psi_s_true
+        given = float(measurement.flux_ref)
+        self.samples["flux_ref"][0] = given if math.isfinite(given) else self.params.flux_ref
         controller_step_at(self.params, self.state, k, float(measurement.torque_ref), self.samples,
                            float(measurement.vdc), float(measurement.speed), self.plans, self.log)
         out = self.plans[k + self.delay]

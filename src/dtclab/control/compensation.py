@@ -110,3 +110,96 @@ def expected_error(cs, plan_prev, plan_cur, vdc: float, t1: float, ts: float, de
             rot = rot * _A
         acc -= (2.0 / 3.0) * v_th * th
     return acc
+
+
+@numba.njit(cache=True, inline="always")
+def threshold_voltage(v_th: float, i_s: complex) -> complex:
+    """Space vector [V] of the threshold drops ``−v_th sign(i_x)`` of the three poles at the current
+    ``i_s`` [A]: ``−2/3 v_th Σ a^x sign(i_x)``."""
+    acc = 0j
+    rot = 1.0 + 0j
+    for x in range(3):
+        acc += rot * sign_of(phase_current(i_s, x))
+        rot = rot * _A
+    return -(2.0 / 3.0) * v_th * acc
+
+
+@numba.njit(cache=True)
+def flight_error(cs, plan, vdc: float, t1: float, ts: float, dead_time: float, v_th: float, i_now: complex,
+                 i_end: complex) -> complex:
+    """Expected applied − commanded volt-seconds [V·s] of the plan in flight over ``[t1, Ts)`` of its
+    period: the prediction of the model-based controllers through it (``delay = 1``).
+
+    The plan starts from the commanded state ``cs.cmd_state`` (left there by :func:`expected_error`;
+    a first plan has no edge at t = 0); its leg changes at or after ``t1`` and the threshold drops
+    over ``[t1, Ts)`` count, with the current on the straight line from ``i_now`` [A] (measured at
+    ``t1``) to ``i_end`` [A] (the model's prediction for the period's end). ``cs`` is not changed.
+    """
+    acc = 0j
+    h = ts - t1
+    if dead_time > 0.0:
+        di = (i_end - i_now) / h
+        s = cs.cmd_state
+        first = cs.cmd_walked == 0
+        start = 0.0
+        for j in range(plan.n):
+            end = plan_segment_end(plan, j, start, ts)
+            if end <= start:
+                continue
+            new = resolve_state(plan.vec[j], s)
+            if not first and new != s and start >= t1:
+                acc += edge_error(s, new, vdc, dead_time, i_now + di * (start - t1))
+            first = False
+            s = new
+            start = end
+    if v_th > 0.0:
+        th = 0j
+        rot = 1.0 + 0j
+        for x in range(3):
+            th += rot * sign_integral(phase_current(i_now, x), phase_current(i_end, x), h)
+            rot = rot * _A
+        acc -= (2.0 / 3.0) * v_th * th
+    return acc
+
+
+@numba.njit(cache=True)
+def plan_state_end(cs, plan, ts: float) -> int:
+    """The commanded switching state at the end of ``plan`` started from ``cs.cmd_state``."""
+    s = cs.cmd_state
+    start = 0.0
+    for j in range(plan.n):
+        end = plan_segment_end(plan, j, start, ts)
+        if end > start:
+            s = resolve_state(plan.vec[j], s)
+        start = end
+    return s
+
+
+@numba.njit(cache=True)
+def plan_error(plan, s0: int, vdc: float, ts: float, dead_time: float, v_th: float, i_s: complex) -> complex:
+    """Expected applied − commanded volt-seconds [V·s] of a plan about to be issued, from the
+    commanded state ``s0`` with the current ``i_s`` [A] held over the period: every leg change
+    (an edge at the start too) and the threshold drops over the whole period."""
+    acc = threshold_voltage(v_th, i_s) * ts
+    if dead_time > 0.0:
+        s = s0
+        start = 0.0
+        for j in range(plan.n):
+            end = plan_segment_end(plan, j, start, ts)
+            if end <= start:
+                continue
+            new = resolve_state(plan.vec[j], s)
+            if new != s:
+                acc += edge_error(s, new, vdc, dead_time, i_s)
+            s = new
+            start = end
+    return acc
+
+
+@numba.njit(cache=True)
+def next_plan_start(cp, cs, plan_cur) -> int:
+    """The commanded state the plan being designed starts from: the end of the plan in flight
+    (``delay = 1``), or of the last one walked (``delay = 0``)."""
+    if cp.delay == 1:
+        return plan_state_end(cs, plan_cur, cp.ts)
+    return cs.cmd_state

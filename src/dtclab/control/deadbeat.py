@@ -35,6 +35,11 @@ largest torque change toward T*). **No intersection** of line and circle (a torq
 cannot give, ``|T*| > k_T ψ* |ψ_r|``: while the flux builds up from zero, or beyond pull-out):
 flux first — the stator flux keeps its angle and goes to ψ*, clamped by the modulator along
 that angle.
+
+**Dead time** (``control.deadtime_compensation``): as DTC-SVM, the modulator is given ``V − ΔV``,
+ΔV the inverter's expected volt-second error on the sequence of ``V``
+(:func:`~dtclab.control.compensation.plan_error`), and the forced response kept for the next
+prediction is that of the sequence commanded.
 """
 
 from __future__ import annotations
@@ -47,6 +52,7 @@ import numpy as np
 from ..model.inverter import vector_voltage
 from .modulation import svm_times
 from .plan import write_symmetric
+from .compensation import next_plan_start, plan_error
 from .prediction import (
     centred_end,
     centred_matrices,
@@ -139,9 +145,9 @@ def torque_first(v_db: complex, g: complex, c: float, vdc: float, ts: float) -> 
 
 
 @numba.njit(cache=True)
-def deadbeat_volt_seconds(cp, cs, ps0: complex, pr0: complex, torque_ref: float, vdc: float):
+def deadbeat_volt_seconds(cp, cs, ps0: complex, pr0: complex, torque_ref: float, flux_ref: float, vdc: float):
     """Volt-seconds [V·s] of the deadbeat solution from the state at the start of the applied
-    period, whether the voltage (or the flux) limited it, and the model's end state under the
+    period for the references ``torque_ref`` [N·m] and ``flux_ref`` [Wb], whether the voltage (or the flux) limited it, and the model's end state under the
     modulated sequence (known to second order in the last Newton step, ~1e-12): ``(V, saturated, ψ_s1, ψ_r1)``.
 
     Newton stops when the residual is below 1e-13 (relative) or after a step below 1e-4 of the
@@ -154,22 +160,22 @@ def deadbeat_volt_seconds(cp, cs, ps0: complex, pr0: complex, torque_ref: float,
     psf, prf = free_response(cs, ps0, pr0)
     fs = cs.pc_force[0]
     fr = cs.pc_force[1]
-    z, ok = circle_line(psf, prf, kt, torque_ref, cp.flux_ref)
+    z, ok = circle_line(psf, prf, kt, torque_ref, flux_ref)
     u = (z - psf) / fs
     r = prf + fr * u  # one refinement: the end rotor flux at that voltage
-    z, ok = circle_line(psf, r, kt, torque_ref, cp.flux_ref)
+    z, ok = circle_line(psf, r, kt, torque_ref, flux_ref)
     vs = (z - psf) * (ts / fs)
     if ok:
         small = 1e-4 * (2.0 / 3.0) * vdc * ts
         tol_t = 1e-13 * max(abs(torque_ref), cp.torque_nom)
-        tol_f = 1e-13 * cp.flux_ref * cp.flux_ref
+        tol_f = 1e-13 * flux_ref * flux_ref
         for _ in range(_NEWTON_ITERATIONS):
             s1, r1, dsx, drx, dsy, dry, sat = pattern_end(cp, cs, ps0, pr0, vs, vdc)
             if sat:
                 ok = False
                 break
             f_t = kt * (s1 * np.conj(r1)).imag - torque_ref
-            f_f = (s1 * np.conj(s1)).real - cp.flux_ref * cp.flux_ref
+            f_f = (s1 * np.conj(s1)).real - flux_ref * flux_ref
             if abs(f_t) <= tol_t and abs(f_f) <= tol_f:
                 return vs, False, s1, r1
             j11 = kt * (dsx * np.conj(r1) + s1 * np.conj(drx)).imag
@@ -201,9 +207,15 @@ def deadbeat_step(cp, cs, k: int, torque_ref: float, smp, vdc: float, omega_m: f
     ts = cp.ts
     psi, ps0, pr0, i0 = state_at_apply(cp, cs, smp, vdc, cp.model.pp * omega_m, plan_prev, plan_cur)
     t0 = cp.model.kt * (ps0 * np.conj(pr0)).imag
-    vs, limited, s1, r1 = deadbeat_volt_seconds(cp, cs, ps0, pr0, torque_ref, vdc)
+    vs, limited, s1, r1 = deadbeat_volt_seconds(cp, cs, ps0, pr0, torque_ref, smp.flux_ref, vdc)
     a, ta, b, tb, sat = svm_times(vs, vdc, ts)
     write_symmetric(plan_out, ts, a, ta, b, tb)
+    if cp.deadtime_compensation == 1:  # command what the inverter will turn into vs (as DTC-SVM)
+        a, ta, b, tb, sat = svm_times(vs - plan_error(plan_out, next_plan_start(cp, cs, plan_cur), vdc, ts,
+                                                      cp.dead_time, cp.v_th, i0), vdc, ts)
+        write_symmetric(plan_out, ts, a, ta, b, tb)
+        s1, r1 = centred_end(cs, centred_matrices(cp, cs, ta, tb), ps0, pr0, vector_voltage(a, vdc),
+                             vector_voltage(b, vdc))
     fs, fr = free_response(cs, ps0, pr0)
     issue_forced(cs, s1 - fs, r1 - fr)
     log_modulated(log_row, cp, k, smp, torque_ref, psi, ps0, t0, vs, a, ta + tb, limited or sat, i0)

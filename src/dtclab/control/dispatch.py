@@ -45,7 +45,7 @@ def controller_step(cp, cs, k: int, torque_ref: float, smp, vdc: float, omega_m:
         Period k's log row, written here.
     """
     if (k + cp.delay) * cp.ts < cp.magnetize:
-        magnetize_step(cp, cs, k, smp, vdc, plan_prev, plan_cur, plan_out, log_row)
+        magnetize_step(cp, cs, k, smp, vdc, omega_m, plan_prev, plan_cur, plan_out, log_row)
     elif cp.kind == CONVENTIONAL:
         conventional_step(cp, cs, k, torque_ref, smp, vdc, omega_m, plan_prev, plan_cur, plan_out, log_row)
     elif cp.kind == PREDICTIVE:

@@ -31,6 +31,15 @@ over both ``t_s`` and ``e0``: any centred triangle of peak-to-peak ``S1 t_s`` ha
 With ``delay = 1`` the controller first advances its estimates to ``t_{k+1}`` through the plan
 already issued, with its own model (exact propagation), and designs the plan for that period
 (``control.delay_compensation = false``: the labelled variant that uses the estimates at ``t_k``).
+
+With ``control.deadtime_compensation`` the predictions use the volt-seconds the inverter is
+expected to apply (:mod:`dtclab.control.compensation`): the prediction through the plan in flight
+adds that plan's expected error to ψ_s (first order: a volt-second error δ moves the stator flux
+by δ, the rotor flux only at second order in Ts), and the on-time equations take the expected
+error ΔV of the plan being designed — its leg changes from the state the plan in flight ends in,
+the threshold drops over the period, at the predicted current — as a shift of the initial error,
+``e0 → e0 + k_T Im(ΔV conj ψ_r)`` (exact at first order for the deadbeat's end-of-period error;
+the edges' volt-seconds do not depend on ``t_s`` while it is inside the period).
 """
 
 from __future__ import annotations
@@ -38,6 +47,8 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from ..model.propagation import stator_current
+from .compensation import flight_error, next_plan_start, plan_error
 from .estimators import estimate_flux, model_advance, rotor_flux_from, torque_estimate
 from ..model.inverter import sector as sector_of
 from ..model.inverter import vector_voltage
@@ -120,12 +131,17 @@ def duty_step(cp, cs, k: int, torque_ref: float, smp, vdc: float, omega_m: float
     t_est = torque_estimate(cp.model.pp, psi, i1)
     psi_r = rotor_flux_from(cp.model, psi, i1)
     omega_e = cp.model.pp * omega_m
+    i0 = i1
     if cp.delay == 1 and cp.delay_compensation == 1:
         psi_s0, psi_r0 = model_advance(cp.model, omega_e, psi, psi_r, plan_cur, smp.t[0], vdc)
+        if cp.deadtime_compensation == 1:  # through the plan in flight as the inverter applies it
+            i0 = stator_current(cp.model, psi_s0, psi_r0)
+            psi_s0 += flight_error(cs, plan_cur, vdc, smp.t[0], ts, cp.dead_time, cp.v_th, i1, i0)
+            i0 = stator_current(cp.model, psi_s0, psi_r0)
     else:
         psi_s0, psi_r0 = psi, psi_r
     t0 = cp.model.kt * (psi_s0 * np.conj(psi_r0)).imag
-    c_psi = two_level(cs.flux_cmp, abs(psi_s0), cp.flux_ref, cp.flux_band)
+    c_psi = two_level(cs.flux_cmp, abs(psi_s0), smp.flux_ref, cp.flux_band)
     cs.flux_cmp = c_psi
     sec = sector_of(psi_s0)
     # Table I's forward vectors raise the torque while the zero vector lowers it (S0 <= 0, the usual
@@ -135,6 +151,13 @@ def duty_step(cp, cs, k: int, torque_ref: float, smp, vdc: float, omega_m: float
     vec = active_vector(sec, c_psi == 1, forward)
     s1, s0 = torque_slopes(cp.model, omega_e, psi_s0, psi_r0, vector_voltage(vec, vdc))
     e0 = t0 - torque_ref
+    if cp.deadtime_compensation == 1:  # the period's expected volt-second error moves the torque by k_T Im(ΔV ψ_r*)
+        if cp.kind == KANG_SUL:
+            write_plan(plan_out, ts, vec, 0.5 * ts, 0, 0.0, 0)
+        else:
+            write_plan(plan_out, ts, 0, 0.25 * ts, vec, 0.5 * ts, 0)
+        dv = plan_error(plan_out, next_plan_start(cp, cs, plan_cur), vdc, ts, cp.dead_time, cp.v_th, i0)
+        e0 += cp.model.kt * (dv * np.conj(psi_r0)).imag
     if cp.kind == KANG_SUL:
         t_on, sat = kang_sul_on_time(e0, s1, s0, ts, forward)
         write_plan(plan_out, ts, vec, t_on, 0, 0.0, 0)

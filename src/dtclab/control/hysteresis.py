@@ -18,7 +18,7 @@ from .tables import table_vector
 
 
 @numba.njit(cache=True, inline="always")
-def decide(cp, cs, torque: float, psi: complex, torque_ref: float):
+def decide(cp, cs, torque: float, psi: complex, torque_ref: float, flux_ref: float):
     """Comparators and switching table: returns ``(vector, torque_cmp, flux_cmp, sector)``.
 
     Parameters
@@ -32,8 +32,10 @@ def decide(cp, cs, torque: float, psi: complex, torque_ref: float):
         Stator flux the decision is based on [Wb].
     torque_ref : float
         T* [N·m].
+    flux_ref : float
+        ψ* [Wb] (the samples' ``flux_ref``: constant, or lowered by field weakening).
     """
-    c_psi = two_level(cs.flux_cmp, abs(psi), cp.flux_ref, cp.flux_band)
+    c_psi = two_level(cs.flux_cmp, abs(psi), flux_ref, cp.flux_band)
     if cp.comparator == 1:
         c_t = three_level(cs.torque_cmp, torque, torque_ref, cp.torque_band)
     else:
@@ -84,7 +86,7 @@ def conventional_step(cp, cs, k: int, torque_ref: float, smp, vdc: float, omega_
     i1 = smp.i_s[0]
     psi = estimate_flux(cp, cs, smp, vdc, plan_prev, plan_cur)
     t_est = torque_estimate(cp.model.pp, psi, i1)
-    vec, c_t, c_psi, sec = decide(cp, cs, t_est, psi, torque_ref)
+    vec, c_t, c_psi, sec = decide(cp, cs, t_est, psi, torque_ref, smp.flux_ref)
     write_single(plan_out, cp.ts, vec)
     log_decision(log_row, k * cp.ts + smp.t[0], (k + cp.delay) * cp.ts, torque_ref, t_est, abs(psi), t_est,
                  abs(psi), c_t, c_psi, sec, vec, cp.ts if vec != 0 else 0.0, i1, i1)

@@ -37,8 +37,10 @@ from .prediction import free_response, issue_forced, state_at_apply
 
 
 @numba.njit(cache=True, inline="always")
-def stage_cost(cp, cs, fs: complex, fr: complex, v: int, sw_prev: int, torque_ref: float, vdc: float):
-    """One step of the search from the free response ``(fs, fr)`` [Wb] of the state before it.
+def stage_cost(cp, cs, fs: complex, fr: complex, v: int, sw_prev: int, torque_ref: float, flux_ref: float,
+               vdc: float):
+    """One step of the search from the free response ``(fs, fr)`` [Wb] of the state before it, for
+    the references ``torque_ref`` [N·m] and ``flux_ref`` [Wb].
 
     Returns ``(cost, ψ_s, ψ_r, switching state)`` after applying vector ``v`` for one period.
     """
@@ -47,19 +49,19 @@ def stage_cost(cp, cs, fs: complex, fr: complex, v: int, sw_prev: int, torque_re
     pr = fr + cs.pc_force[1] * u
     st = resolve_state(v, sw_prev)
     et = (torque_ref - cp.model.kt * (ps * np.conj(pr)).imag) / cp.torque_nom
-    ef = (cp.flux_ref - abs(ps)) / cp.flux_nom
+    ef = (flux_ref - abs(ps)) / cp.flux_nom
     return et * et + cp.flux_weight * ef * ef + cp.switching_weight * commutations(sw_prev, st), ps, pr, st
 
 
 @numba.njit(cache=True, inline="always")
-def _best_step(cp, cs, fs: complex, fr: complex, sw: int, torque_ref: float, vdc: float):
+def _best_step(cp, cs, fs: complex, fr: complex, sw: int, torque_ref: float, flux_ref: float, vdc: float):
     best = np.inf
     bv = 0
     bs = fs
     br = fr
     bst = sw
     for v in range(7):
-        c, ps, pr, st = stage_cost(cp, cs, fs, fr, v, sw, torque_ref, vdc)
+        c, ps, pr, st = stage_cost(cp, cs, fs, fr, v, sw, torque_ref, flux_ref, vdc)
         if c < best:
             best = c
             bv = v
@@ -70,18 +72,18 @@ def _best_step(cp, cs, fs: complex, fr: complex, sw: int, torque_ref: float, vdc
 
 
 @numba.njit(cache=True)
-def mptc_search(cp, cs, ps0: complex, pr0: complex, sw0: int, torque_ref: float, vdc: float):
+def mptc_search(cp, cs, ps0: complex, pr0: complex, sw0: int, torque_ref: float, flux_ref: float, vdc: float):
     """Cheapest vector sequence over ``cp.horizon`` periods from ``(ψ_s0, ψ_r0)`` and switching
-    state ``sw0``: returns ``(first vector, its horizon cost)``; the sequence is left in ``cs.mp_seq``."""
+    state ``sw0`` for the references ``torque_ref`` [N·m], ``flux_ref`` [Wb]: returns ``(first vector, its horizon cost)``; the sequence is left in ``cs.mp_seq``."""
     n = cp.horizon
     fs, fr = free_response(cs, ps0, pr0)
-    best, v1, s, r, sw = _best_step(cp, cs, fs, fr, sw0, torque_ref, vdc)
+    best, v1, s, r, sw = _best_step(cp, cs, fs, fr, sw0, torque_ref, flux_ref, vdc)
     cs.mp_seq[0] = v1
     if n == 1:
         return v1, best
     for d in range(1, n):  # the greedy sequence: the first bound
         fs2, fr2 = free_response(cs, s, r)
-        c, v, s, r, sw = _best_step(cp, cs, fs2, fr2, sw, torque_ref, vdc)
+        c, v, s, r, sw = _best_step(cp, cs, fs2, fr2, sw, torque_ref, flux_ref, vdc)
         best += c
         cs.mp_seq[d] = v
     cs.mp_s[0] = fs
@@ -96,7 +98,7 @@ def mptc_search(cp, cs, ps0: complex, pr0: complex, sw0: int, torque_ref: float,
             d -= 1
             continue
         cs.mp_v[d] = v
-        c, ps, pr, st = stage_cost(cp, cs, cs.mp_s[d], cs.mp_r[d], v, cs.mp_sw[d], torque_ref, vdc)
+        c, ps, pr, st = stage_cost(cp, cs, cs.mp_s[d], cs.mp_r[d], v, cs.mp_sw[d], torque_ref, flux_ref, vdc)
         c += cs.mp_cost[d]
         if c >= best:
             continue
@@ -121,7 +123,7 @@ def mptc_step(cp, cs, k: int, torque_ref: float, smp, vdc: float, omega_m: float
     """One period of FS-MPTC (module docstring); writes ``plan_out`` (period k + delay)."""
     i1 = smp.i_s[0]
     psi, ps0, pr0, i0 = state_at_apply(cp, cs, smp, vdc, cp.model.pp * omega_m, plan_prev, plan_cur)
-    v, cost = mptc_search(cp, cs, ps0, pr0, cs.sw_state, torque_ref, vdc)
+    v, cost = mptc_search(cp, cs, ps0, pr0, cs.sw_state, torque_ref, smp.flux_ref, vdc)
     write_single(plan_out, cp.ts, v)
     cs.sw_state = resolve_state(v, cs.sw_state)
     u = vector_voltage(v, vdc)

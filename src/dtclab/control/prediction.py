@@ -31,6 +31,7 @@ import numba
 
 from ..model.inverter import vector_voltage
 from ..model.propagation import equilibrium_gain, modes, stator_current, step, transition_from
+from .compensation import flight_error
 from .estimators import estimate_flux, rotor_flux_from
 
 
@@ -164,9 +165,10 @@ def state_at_apply(cp, cs, smp, vdc: float, omega_e: float, plan_prev, plan_cur)
     The flux is estimated at the sample ``t_k`` (:func:`~dtclab.control.estimators.estimate_flux`,
     voltage model or ideal) and the rotor flux follows from it and the measured current in the
     model. With ``delay = 1`` and ``delay_compensation`` on, both are advanced to ``t_{k+1}``
-    through the plan in flight (period k's, already issued), ``x = Φ(Ts) x̂ + cs.pc_plan``;
-    otherwise the estimate at ``t_k`` is used as it is (with ``delay = 1``: the labelled
-    uncompensated variant).
+    through the plan in flight (period k's, already issued), ``x = Φ(Ts) x̂ + cs.pc_plan`` — with
+    ``deadtime_compensation``, plus that plan's expected volt-second error on ψ_s
+    (:func:`~dtclab.control.compensation.flight_error`); otherwise the estimate at ``t_k`` is used as
+    it is (with ``delay = 1``: the labelled uncompensated variant).
 
     Returns ``(ψ̂_s(t_k), ψ_s0, ψ_r0, i_s0)``: the estimate at the sample [Wb] and the state and
     stator current the decision uses [Wb, Wb, A]. Also refreshes the speed constants. The caller
@@ -180,6 +182,9 @@ def state_at_apply(cp, cs, smp, vdc: float, omega_e: float, plan_prev, plan_cur)
         fs, fr = free_response(cs, psi, psi_r)
         ps0 = fs + cs.pc_plan[0]
         pr0 = fr + cs.pc_plan[1]
+        if cp.deadtime_compensation == 1:  # the plan in flight as the inverter applies it (first order)
+            ps0 += flight_error(cs, plan_cur, vdc, smp.t[0], cp.ts, cp.dead_time, cp.v_th, i1,
+                                stator_current(cp.model, ps0, pr0))
         return psi, ps0, pr0, stator_current(cp.model, ps0, pr0)
     return psi, psi, psi_r, i1
 

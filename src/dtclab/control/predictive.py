@@ -71,7 +71,7 @@ def predictive_step(cp, cs, k: int, torque_ref: float, smp, vdc: float, omega_m:
     t_est = torque_estimate(cp.model.pp, psi, i1)
     psi_p, i_p = predict_at_period_end(cp, psi, smp, vdc, omega_m, plan_cur)
     t_pred = torque_estimate(cp.model.pp, psi_p, i_p)
-    vec, c_t, c_psi, sec = decide(cp, cs, t_pred, psi_p, torque_ref)
+    vec, c_t, c_psi, sec = decide(cp, cs, t_pred, psi_p, torque_ref, smp.flux_ref)
     write_single(plan_out, cp.ts, vec)
     log_decision(log_row, k * cp.ts + smp.t[smp.n - 1], (k + 1) * cp.ts, torque_ref, t_est, abs(psi), t_pred,
                  abs(psi_p), c_t, c_psi, sec, vec, cp.ts if vec != 0 else 0.0, i1, i_p)

@@ -47,6 +47,9 @@ class Measurement:
         True stator flux at the sample instants [Wb] — an ideal flux sensor, for studies that
         separate estimation from control (``control.estimator = "ideal"``); a realistic
         controller ignores it.
+    flux_ref : float
+        Stator-flux reference ψ* of the period [Wb]: the scenario's, or with field weakening the
+        one for the measured speed (:mod:`dtclab.control.fieldweakening`).
     """
 
     k: int
@@ -57,6 +60,7 @@ class Measurement:
     speed: float
     torque_ref: float
     psi_s_true: np.ndarray
+    flux_ref: float = math.nan
 
 
 @runtime_checkable

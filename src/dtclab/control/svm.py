@@ -16,7 +16,10 @@ space-vector modulation (:mod:`dtclab.control.modulation`). In period k, from th
 
 The integrator starts at ``I = ω_e Ts`` (the flux turning with the rotor: a bumpless start from
 a running machine) and holds while the modulator is saturated (conditional integration, against
-wind-up). The model enters through ``R̂s`` and, for ``delay = 1``, the prediction through the plan
+wind-up). With ``control.deadtime_compensation`` the modulator is given ``V_k − ΔV``, ΔV the
+volt-second error the inverter is expected to add to the centred sequence of ``V_k``
+(:func:`~dtclab.control.compensation.plan_error`: each leg's two edges and the threshold drops at
+the predicted current), so that the inverter applies ``V_k`` to first order. The model enters through ``R̂s`` and, for ``delay = 1``, the prediction through the plan
 in flight; the default gains use the machine's nominal parameters (:func:`default_torque_pi`).
 """
 
@@ -34,6 +37,7 @@ from .estimators import torque_estimate
 from .hysteresis import log_decision
 from .modulation import svm_times
 from .plan import write_symmetric
+from .compensation import next_plan_start, plan_error
 from .prediction import centred_end, centred_matrices, issue_forced, state_at_apply
 
 
@@ -82,9 +86,13 @@ def svm_step(cp, cs, k: int, torque_ref: float, smp, vdc: float, omega_m: float,
     dtheta = cp.torque_kp * e + cs.pi_int
     mag = abs(ps0)
     unit = ps0 / mag if mag > 0.0 else complex(1.0, 0.0)
-    vs = cp.flux_ref * unit * cmath.exp(1j * dtheta) - ps0 + cp.model.Rs * i0 * ts
+    vs = smp.flux_ref * unit * cmath.exp(1j * dtheta) - ps0 + cp.model.Rs * i0 * ts
     a, ta, b, tb, sat = svm_times(vs, vdc, ts)
     write_symmetric(plan_out, ts, a, ta, b, tb)
+    if cp.deadtime_compensation == 1:  # command what the inverter will turn into vs
+        a, ta, b, tb, sat = svm_times(vs - plan_error(plan_out, next_plan_start(cp, cs, plan_cur), vdc, ts,
+                                                      cp.dead_time, cp.v_th, i0), vdc, ts)
+        write_symmetric(plan_out, ts, a, ta, b, tb)
     if cp.delay == 1 and cp.delay_compensation == 1:  # the next decision predicts through this plan
         c_s, c_r = centred_end(cs, centred_matrices(cp, cs, ta, tb), 0j, 0j, vector_voltage(a, vdc),
                                vector_voltage(b, vdc))

@@ -26,6 +26,7 @@ import math
 import numpy as np
 
 from ..common.errors import DtclabInputError, DtclabRunError
+from ..control.fieldweakening import field_weakening, flux_reference
 from ..model.machine import rpm_to_rad_s
 from ..model.steady import steady_state
 from .loop import RUNAWAY_SPEED
@@ -48,7 +49,7 @@ def divergence_error(sc, p, k: int) -> DtclabRunError:
         cause = (f"the shaft ran away: its speed reached {rpm:.4g} rpm, beyond ±{RUNAWAY_SPEED * 60 / (2 * math.pi):g} "
                  f"rpm; likely cause: operation.load_torque = {op.load_torque:g} N·m against machine.J = {plant.J:g} "
                  f"kg·m² (with operation.mechanics on, |T_L|/J = {abs(op.load_torque) / plant.J:.3g} rad/s²)")
-    elif op.mechanics:
+    elif sc.mechanics:
         cause = ("the plant state is no longer finite; likely cause: the mechanics (operation.load_torque = "
                  f"{op.load_torque:g} N·m, machine.J = {sc.plant_machine().J:g} kg·m²) drove the speed to overflow")
     else:
@@ -76,7 +77,7 @@ def _voltage_needed(plant, m, psi: float, torque: float, omega_e: float) -> floa
     return abs(plant.Rs * i_s + 1j * omega_1 * psi_s)
 
 
-def operating_point_warnings(sc, plant, m, metrics: dict) -> list[str]:
+def operating_point_warnings(sc, plant, m, metrics: dict, flux_ref_mean: "float | None" = None) -> list[str]:
     """One line for each sign that the drive does not reach its operating point (module doc).
 
     Parameters
@@ -88,10 +89,13 @@ def operating_point_warnings(sc, plant, m, metrics: dict) -> list[str]:
         Its model (``plant.model()``).
     metrics : dict
         The run's metrics.
+    flux_ref_mean : float, optional
+        With field weakening: the mean flux reference over the metrics window [Wb] (the start is
+        checked at the law's flux for the initial speed).
     """
     op = sc.operation
-    psi = sc.flux_ref
     omega_e = plant.pp * rpm_to_rad_s(op.speed_rpm)
+    psi = flux_reference(field_weakening(sc), sc.inverter.vdc, rpm_to_rad_s(op.speed_rpm))
     limit = 2.0 / math.pi * sc.inverter.vdc
     out = []
     for torque in dict.fromkeys([op.torque_ref, *(float(s[1]) for s in op.torque_steps)]):
@@ -112,7 +116,8 @@ def operating_point_warnings(sc, plant, m, metrics: dict) -> list[str]:
             out.append(f"mean torque {mean:.6g} N·m is far from T* = {ref:.6g} N·m (off by {abs(bias):.4g} N·m, more than "
                        f"max(|T*|, T_nom) = {allowed:.4g} N·m): the drive does not hold its torque")
     flux = metrics.get("flux_mean")
+    psi = psi if flux_ref_mean is None else flux_ref_mean
     if flux is not None and math.isfinite(flux) and abs(flux - psi) > FLUX_TOLERANCE * psi:
-        out.append(f"mean stator flux {flux:.6g} Wb is far from ψ* = {psi:g} Wb (off by {abs(flux - psi) / psi:.0%}, more "
+        out.append(f"mean stator flux {flux:.6g} Wb is far from ψ* = {psi:.6g} Wb (off by {abs(flux - psi) / psi:.0%}, more "
                    f"than {FLUX_TOLERANCE:.0%}): the drive does not hold its flux")
     return out

@@ -26,6 +26,8 @@ import math
 import numba
 
 from ..control.dispatch import controller_step
+from ..control.fieldweakening import flux_reference
+from ..control.speed import speed_torque_ref
 from ..model.converter import next_blank_end, pole_voltage, shift_blanking, start_blanking, take_signs
 from ..model.inverter import plan_segment_end, resolve_state, state_voltage
 from ..model.mechanics import advance_coupled
@@ -35,15 +37,47 @@ from ..model.sensing import measure_current
 
 
 @numba.njit(cache=True, inline="always")
+def _record(p, seg, t0: float, h: float, state: int, u: complex, vdc: float, omega_e: float, new_s: complex,
+            new_r: complex) -> None:
+    """Append the segment ``[t0, t0 + h)`` that starts from the state in ``p``, and move ``p`` to its end."""
+    r = seg[p.n_segments]
+    r.t = t0
+    r.dt = h
+    r.state = state
+    r.vdc = vdc
+    r.omega_e = omega_e
+    r.u = u
+    r.psi_s = p.psi_s
+    r.psi_r = p.psi_r
+    p.n_segments += 1
+    p.psi_s = new_s
+    p.psi_r = new_r
+
+
+@numba.njit(cache=True, inline="always")
 def _advance(m, mech, p, seg, t0: float, h: float, state: int, u: complex, vdc: float, ts: float, phi_ts, gain, md,
-             dcache) -> None:
+             dcache, loads) -> None:
     """Propagate the plant state ``p`` over [t0, t0 + h) under the voltage ``u`` (commanded ``state``)
     and record the segment. ``dcache`` holds two more lengths with their transition matrices
-    (:func:`dead_time_cache`)."""
-    psi_s = p.psi_s
-    psi_r = p.psi_r
+    (:func:`dead_time_cache`). With mechanics, ``loads = (times [s], settings [N·m])`` are the
+    load steps: one inside the interval splits it at its exact time (one within 1e-6 Ts of an end
+    acts at that end)."""
     if mech.enabled:
-        new_s, new_r, w_end, omega_e = advance_coupled(m, mech, psi_s, psi_r, p.omega_m, u, h)
+        lt, lv = loads
+        tol = 1e-6 * ts
+        i = p.load_next
+        while i < lt.shape[0] and lt[i] < t0 + h - tol:
+            if lt[i] > t0 + tol:  # inside: the piece before it, under the old setting
+                h1 = lt[i] - t0
+                new_s, new_r, w_end, omega_e = advance_coupled(m, mech, p.psi_s, p.psi_r, p.omega_m, u, h1, p.load)
+                p.omega_m = w_end
+                _record(p, seg, t0, h1, state, u, vdc, omega_e, new_s, new_r)
+                t0 += h1
+                h -= h1
+            p.load = lv[i]
+            i += 1
+        p.load_next = i
+        new_s, new_r, w_end, omega_e = advance_coupled(m, mech, p.psi_s, p.psi_r, p.omega_m, u, h, p.load)
         p.omega_m = w_end
     else:
         omega_e = mech.pp * p.omega_m
@@ -55,19 +89,8 @@ def _advance(m, mech, p, seg, t0: float, h: float, state: int, u: complex, vdc: 
             phi = dcache[3]
         else:
             phi = transition_from(m, md, h)
-        new_s, new_r = step(psi_s, psi_r, u, phi, gain)
-    r = seg[p.n_segments]
-    r.t = t0
-    r.dt = h
-    r.state = state
-    r.vdc = vdc
-    r.omega_e = omega_e
-    r.u = u
-    r.psi_s = psi_s
-    r.psi_r = psi_r
-    p.n_segments += 1
-    p.psi_s = new_s
-    p.psi_r = new_r
+        new_s, new_r = step(p.psi_s, p.psi_r, u, phi, gain)
+    _record(p, seg, t0, h, state, u, vdc, omega_e, new_s, new_r)
 
 
 #: The shaft has run away beyond this speed [rad/s]: the largest ``operation.speed_rpm`` a scenario
@@ -96,7 +119,7 @@ def take_sample(m, sens, p, smp, j: int) -> None:
 
 @numba.njit(cache=True, inline="always")
 def _ideal_segment(k: int, m, mech, sens, vdc: float, ts: float, smp, p, seg, t_in: float, t_end: float, j: int,
-                   state: int, phi_ts, gain, md, dcache):
+                   state: int, phi_ts, gain, md, dcache, loads):
     """One plan segment ``[t_in, t_end)`` with an ideal inverter, split at the sample instants only.
     Returns the new ``(t_in, j)`` (time reached, next sample)."""
     t_k = k * ts
@@ -105,19 +128,19 @@ def _ideal_segment(k: int, m, mech, sens, vdc: float, ts: float, smp, p, seg, t_
     u = state_voltage(state, vdc)
     while j < ns and smp.t[j] < t_end:
         if smp.t[j] > t_in:
-            _advance(m, mech, p, seg, t_k + t_in, smp.t[j] - t_in, state, u, vdc, ts, phi_ts, gain, md, dcache)
+            _advance(m, mech, p, seg, t_k + t_in, smp.t[j] - t_in, state, u, vdc, ts, phi_ts, gain, md, dcache, loads)
             t_in = smp.t[j]
         take_sample(m, sens, p, smp, j)
         j += 1
     if t_end > t_in:
-        _advance(m, mech, p, seg, t_k + t_in, t_end - t_in, state, u, vdc, ts, phi_ts, gain, md, dcache)
+        _advance(m, mech, p, seg, t_k + t_in, t_end - t_in, state, u, vdc, ts, phi_ts, gain, md, dcache, loads)
         t_in = t_end
     return t_in, j
 
 
 @numba.njit(cache=True, inline="always")
 def _event_segment(k: int, m, mech, sens, inv, vdc: float, ts: float, smp, p, seg, t_in: float, t_end: float,
-                   j: int, state: int, phi_ts, gain, md, dcache):
+                   j: int, state: int, phi_ts, gain, md, dcache, loads):
     """One plan segment ``[t_in, t_end)`` with dead time and threshold voltage
     (:mod:`dtclab.model.converter`), split at every inverter event and sample instant.
 
@@ -141,7 +164,7 @@ def _event_segment(k: int, m, mech, sens, inv, vdc: float, ts: float, smp, p, se
             t_next = smp.t[j]
         if t_next > t_in:
             u = pole_voltage(p, inv.v_th, vdc, t_in)
-            _advance(m, mech, p, seg, t_k + t_in, t_next - t_in, state, u, vdc, ts, phi_ts, gain, md, dcache)
+            _advance(m, mech, p, seg, t_k + t_in, t_next - t_in, state, u, vdc, ts, phi_ts, gain, md, dcache, loads)
             t_in = t_next
         if t_blank == t_in:  # an end of blanking: an inverter event
             take_signs(p, stator_current(m, p.psi_s, p.psi_r))
@@ -153,7 +176,7 @@ def _event_segment(k: int, m, mech, sens, inv, vdc: float, ts: float, smp, p, se
 
 @numba.njit(cache=True, inline="always")
 def execute_period(k: int, m, mech, sens, inv, vdc: float, ts: float, delay: int, smp, plan, p, seg,
-                   phi_ts, gain, md, dcache) -> None:
+                   phi_ts, gain, md, dcache, loads) -> None:
     """Apply ``plan`` over ``[t_k, t_{k+1})``, taking the scheduled samples when ``delay = 1``.
 
     Parameters
@@ -175,6 +198,8 @@ def execute_period(k: int, m, mech, sens, inv, vdc: float, ts: float, delay: int
         at constant speed (:func:`speed_cache`).
     dcache : tuple
         Two more interval lengths and their transition matrices (:func:`dead_time_cache`).
+    loads : tuple of ndarray
+        The load steps ``(times [s], settings [N·m])`` (with mechanics; see :func:`_advance`).
     """
     if inv.min_pulse > 0.0:
         drop_short_pulses(plan, ts, inv.min_pulse, p.switch_state)
@@ -187,10 +212,10 @@ def execute_period(k: int, m, mech, sens, inv, vdc: float, ts: float, delay: int
         state = resolve_state(plan.vec[s], p.switch_state)
         if inv.events == 0:
             t_in, j = _ideal_segment(k, m, mech, sens, vdc, ts, smp, p, seg, t_in, t_end, j, state, phi_ts, gain,
-                                     md, dcache)
+                                     md, dcache, loads)
         else:
             t_in, j = _event_segment(k, m, mech, sens, inv, vdc, ts, smp, p, seg, t_in, t_end, j, state, phi_ts,
-                                     gain, md, dcache)
+                                     gain, md, dcache, loads)
     if inv.events != 0:
         shift_blanking(p, ts)
 
@@ -240,13 +265,28 @@ RUNAWAY = 5
 
 
 @numba.njit(cache=True, inline="always")
+def _references(k: int, t_ref: float, drive, smp, vdc: float) -> float:
+    """The outer loops of period k, run after its samples: the field-weakening flux reference
+    (written into ``smp.flux_ref``, :mod:`dtclab.control.fieldweakening`) and the speed loop's T*
+    (:mod:`dtclab.control.speed`), which replaces the scheduled ``t_ref``; returns T* [N·m]."""
+    sp, speed_periods, speed_values, sstate, fw, _ = drive
+    if fw.enabled:
+        smp.flux_ref = flux_reference(fw, vdc, smp.omega_m)
+    if sp.enabled:
+        t_ref = speed_torque_ref(sp, sstate[0], k, speed_periods, speed_values, smp.omega_m)
+    return t_ref
+
+
+@numba.njit(cache=True, inline="always")
 def _periods(step, k_start: int, k_end: int, m, mech, sens, inv, vdc: float, ts: float, delay: int,
-             ref_periods, ref_values, cp, cstate, samples, plans, pst, seg, log, check_width: int):
+             ref_periods, ref_values, cp, cstate, samples, plans, pst, seg, log, drive, check_width: int):
     """The period loop of DESIGN.md §2 for the controller ``step`` (the interface of
     :func:`~dtclab.control.dispatch.controller_step`).
 
     The torque reference is ``ref_values[i]`` from period ``ref_periods[i]`` on (the first period
-    that sees each step, :func:`dtclab.input.timeline.first_periods`).
+    that sees each step, :func:`dtclab.input.timeline.first_periods`), or the speed loop's.
+    ``drive = (speed params, speed-reference periods, values [rad/s], speed state, field weakening,
+    (load-step times [s], settings [N·m]))`` (:func:`_references`, :func:`_advance`).
 
     With ``check_width > 0`` (a user's compiled controller) every plan is checked
     (:func:`_plan_fault`) and the controller's log row gets its times and reference.
@@ -262,6 +302,9 @@ def _periods(step, k_start: int, k_end: int, m, mech, sens, inv, vdc: float, ts:
     smp = samples[0]
     phi_ts, gain, md = speed_cache(m, mech, p.omega_m, ts)
     dcache = dead_time_cache(m, md, inv, ts)
+    outer = drive[0].enabled != 0 or drive[4].enabled != 0
+    flux_logged = drive[4].enabled != 0
+    loads = drive[5]
     i_ref = 0
     for k in range(k_start, k_end):
         while i_ref + 1 < ref_periods.shape[0] and ref_periods[i_ref + 1] <= k:
@@ -271,20 +314,26 @@ def _periods(step, k_start: int, k_end: int, m, mech, sens, inv, vdc: float, ts:
         if delay == 0:
             for j in range(smp.n):
                 take_sample(m, sens, p, smp, j)
+            if outer:
+                t_ref = _references(k, t_ref, drive, smp, vdc)
             step(cp, cs, k, t_ref, smp, vdc, smp.omega_m, prev, plans[k], plans[k], log[k])
             if check_width > 0:
                 fault = _plan_fault(plans[k], ts, check_width)
                 if fault != 0:
                     return k, fault
-        execute_period(k, m, mech, sens, inv, vdc, ts, delay, smp, plans[k], p, seg, phi_ts, gain, md, dcache)
+        execute_period(k, m, mech, sens, inv, vdc, ts, delay, smp, plans[k], p, seg, phi_ts, gain, md, dcache, loads)
         if not abs(p.omega_m) <= RUNAWAY_SPEED:
             return k, RUNAWAY
         if delay == 1:
+            if outer:
+                t_ref = _references(k, t_ref, drive, smp, vdc)
             step(cp, cs, k, t_ref, smp, vdc, smp.omega_m, prev, plans[k], plans[k + 1], log[k])
             if check_width > 0:
                 fault = _plan_fault(plans[k + 1], ts, check_width)
                 if fault != 0:
                     return k, fault
+        if flux_logged:
+            log[k].flux_ref = smp.flux_ref
         if check_width > 0:
             r = log[k]
             r.t = k * ts + smp.t[smp.n - 1]
@@ -295,25 +344,32 @@ def _periods(step, k_start: int, k_end: int, m, mech, sens, inv, vdc: float, ts:
 
 @numba.njit(cache=True)
 def run_builtin(k_start: int, k_end: int, m, mech, sens, inv, vdc: float, ts: float, delay: int,
-                ref_periods, ref_values, cp, cstate, samples, plans, pst, seg, log):
+                ref_periods, ref_values, cp, cstate, samples, plans, pst, seg, log, drive):
     """Periods ``k_start … k_end − 1`` with a built-in controller: the period loop of DESIGN.md §2.
 
     ``cstate``, ``samples``, ``pst`` are one-record arrays; ``plans`` has one record per period
-    plus one (a delayed decision writes ahead); ``log`` one row per period. Returns ``(-1, 0)``
-    or ``(k, RUNAWAY)`` (see :func:`_periods`).
+    plus one (a delayed decision writes ahead); ``log`` one row per period; ``drive`` the speed
+    loop, field weakening and load steps (:func:`_periods`). Returns ``(-1, 0)`` or
+    ``(k, RUNAWAY)`` (see :func:`_periods`).
     """
     return _periods(controller_step, k_start, k_end, m, mech, sens, inv, vdc, ts, delay, ref_periods, ref_values, cp,
-                    cstate, samples, plans, pst, seg, log, 0)
+                    cstate, samples, plans, pst, seg, log, drive, 0)
 
 
 @numba.njit(cache=True)
 def run_user(step, k_start: int, k_end: int, m, mech, sens, inv, vdc: float, ts: float, delay: int,
-             ref_periods, ref_values, cp, cstate, samples, plans, pst, seg, log, width: int):
+             ref_periods, ref_values, cp, cstate, samples, plans, pst, seg, log, drive, width: int):
     """:func:`run_builtin` for a user's compiled controller ``step`` (a first-class function of the
     controller interface, :mod:`dtclab.control.compiled`), checking every plan it writes against
     ``width`` segments; returns ``(-1, 0)`` or ``(period, code)`` as :func:`_periods`."""
     return _periods(step, k_start, k_end, m, mech, sens, inv, vdc, ts, delay, ref_periods, ref_values, cp, cstate,
-                    samples, plans, pst, seg, log, width)
+                    samples, plans, pst, seg, log, drive, width)
+
+
+@numba.njit(cache=True)
+def references_at(k: int, t_ref: float, drive, samples, vdc: float) -> float:
+    """:func:`_references` on a samples array (for the Python loop of user controllers)."""
+    return _references(k, t_ref, drive, samples[0], vdc)
 
 
 @numba.njit(cache=True)
@@ -331,6 +387,7 @@ def take_samples_at(m, sens, pst, samples) -> None:
 
 @numba.njit(cache=True)
 def execute_period_at(k: int, m, mech, sens, inv, vdc: float, ts: float, delay: int, samples, plans, pst, seg,
-                      phi_ts, gain, md, dcache) -> None:
+                      phi_ts, gain, md, dcache, loads) -> None:
     """:func:`execute_period` on whole arrays (for the Python loop of user controllers)."""
-    execute_period(k, m, mech, sens, inv, vdc, ts, delay, samples[0], plans[k], pst[0], seg, phi_ts, gain, md, dcache)
+    execute_period(k, m, mech, sens, inv, vdc, ts, delay, samples[0], plans[k], pst[0], seg, phi_ts, gain, md, dcache,
+                   loads)

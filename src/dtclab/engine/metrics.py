@@ -18,7 +18,12 @@ key                        definition
 ``current_thd``            ``sqrt(mean(|i_s − i_1|²)) / |I_1|`` [-]
 ``switching_frequency_hz`` average device switching frequency: leg commutations / (6 · window) [Hz]
 ``stator_frequency_hz``    ω₁/2π, the mean angular speed of the stator flux [Hz]
+``speed_rms_error``        with a speed loop: ``sqrt(mean((n − n*)²))`` [rpm], n the shaft speed, n*
+                           the speed reference (each step from its time); None without one
 =========================  ========================================================================
+
+T* and ψ* are those the controller was given: the torque schedule, or the speed loop's T* of each
+period from its start; with field weakening, ψ* of each period.
 
 The current fundamental ``i_1(t) = I_1 e^{jω₁t}`` is the least-squares fit of one rotating vector
 over the window, with ω₁ the mean angular speed of the stator flux over the window — the slope
@@ -60,6 +65,7 @@ METRIC_KEYS = (
     "current_thd",
     "switching_frequency_hz",
     "stator_frequency_hz",
+    "speed_rms_error",
 )
 
 
@@ -113,12 +119,13 @@ def _next_rotation(prev: complex, omega: float, dt: float, t: float) -> complex:
 
 
 @numba.njit(cache=True)
-def window_moments(t, w, torque, torque_ref, i_s, flux, flux_ref: float, omega1: float):
+def window_moments(t, w, torque, torque_ref, i_s, flux, flux_ref, omega1: float):
     """Time averages over the window from quadrature nodes (weights ``w`` sum to the window).
 
     Returns ``(T_mean, T_ref_mean, var_T, mse_T, flux_mean, mse_flux, mean_i2, I1, mse_ripple)``:
     means of T, T*, (T − T_mean)², (T − T*)², |ψ_s|, (|ψ_s| − ψ*)², |i_s|², the fundamental
-    amplitude ``I_1 = mean(i_s e^{−jω₁t})`` and ``mean|i_s − I_1 e^{jω₁t}|²``.
+    amplitude ``I_1 = mean(i_s e^{−jω₁t})`` and ``mean|i_s − I_1 e^{jω₁t}|²``; ``flux_ref`` holds
+    ψ* at the nodes.
     """
     n = t.shape[0]
     W = 0.0
@@ -147,14 +154,14 @@ def window_moments(t, w, torque, torque_ref, i_s, flux, flux_ref: float, omega1:
         wq = w[q]
         var_t += wq * (torque[q] - t_mean) ** 2
         mse_t += wq * (torque[q] - torque_ref[q]) ** 2
-        mse_f += wq * (flux[q] - flux_ref) ** 2
+        mse_f += wq * (flux[q] - flux_ref[q]) ** 2
         d = i_s[q] - i1 * rot[q]
         mse_r += wq * (d.real ** 2 + d.imag ** 2)
     return (t_mean, s_ref / W, var_t / W, mse_t / W, s_f / W, mse_f / W, s_i2 / W, i1, mse_r / W)
 
 
 def metrics_from_samples(t: np.ndarray, w: np.ndarray, torque: np.ndarray, torque_ref: np.ndarray,
-                         i_s: np.ndarray, psi_s: np.ndarray, flux_ref: float, commutations: int,
+                         i_s: np.ndarray, psi_s: np.ndarray, flux_ref: "float | np.ndarray", commutations: int,
                          window: float, phase_stride: int = 1, flux: "np.ndarray | None" = None) -> dict:
     """The metric table from quadrature nodes of any waveform (simulated or analytic).
 
@@ -166,8 +173,8 @@ def metrics_from_samples(t: np.ndarray, w: np.ndarray, torque: np.ndarray, torqu
         Torque and its reference at the nodes [N·m].
     i_s, psi_s : ndarray of complex
         Stator current [A] and stator flux [Wb] at the nodes.
-    flux_ref : float
-        ψ* [Wb].
+    flux_ref : float or ndarray
+        ψ* [Wb], or its values at the nodes.
     commutations : int
         Leg commutations inside the window.
     window : float
@@ -178,6 +185,8 @@ def metrics_from_samples(t: np.ndarray, w: np.ndarray, torque: np.ndarray, torqu
         |ψ_s| at the nodes, if already known [Wb].
     """
     omega1 = mean_angular_speed(t, psi_s, w, phase_stride)
+    if np.ndim(flux_ref) == 0:
+        flux_ref = np.full(t.shape, float(flux_ref))
     (t_mean, ref_mean, var_t, mse_t, f_mean, mse_f, mean_i2, i1, mse_r) = window_moments(
         t, w, torque, torque_ref, i_s, np.abs(psi_s) if flux is None else flux, flux_ref, omega1)
     ripple = math.sqrt(mse_r)
@@ -220,7 +229,7 @@ def reference_at(ref_times, ref_values, t):
     return out
 
 
-def compute_metrics(m, seg: np.ndarray, t_a: float, t_b: float, flux_ref: float, ref_times: np.ndarray,
+def compute_metrics(m, seg: np.ndarray, t_a: float, t_b: float, flux_ref, ref_times: np.ndarray,
                     ref_values: np.ndarray) -> dict:
     """All metrics of the module table over ``[t_a, t_b]`` of a recorded run.
 
@@ -232,8 +241,8 @@ def compute_metrics(m, seg: np.ndarray, t_a: float, t_b: float, flux_ref: float,
         The recorded exact solution.
     t_a, t_b : float
         Window [s].
-    flux_ref : float
-        ψ* [Wb].
+    flux_ref : float or (ndarray, ndarray)
+        ψ* [Wb], or its piecewise-constant schedule ``(times [s], values [Wb])`` (field weakening).
     ref_times, ref_values : ndarray
         Piecewise-constant torque reference: value ``ref_values[i]`` from ``ref_times[i]`` [s, N·m].
     """
@@ -245,6 +254,29 @@ def compute_metrics(m, seg: np.ndarray, t_a: float, t_b: float, flux_ref: float,
                              "operation.settle to shorten the window, or lower the speed")
     t, w, psi_s, flux, torque, i_s = gauss_nodes(m, seg, t_a, t_b, GAUSS_X, GAUSS_W)
     t_ref = reference_at(ref_times, ref_values, t)
+    if isinstance(flux_ref, tuple):
+        flux_ref = reference_at(np.asarray(flux_ref[0], dtype=np.float64), np.asarray(flux_ref[1], dtype=np.float64), t)
     comm = window_commutations(seg, t_a, t_b)
     # one phase sample per sub-interval (they are at most about 0.25 rad of rotation long)
     return metrics_from_samples(t, w, torque, t_ref, i_s, psi_s, flux_ref, comm, t_b - t_a, GAUSS_X.size, flux)
+
+
+def speed_rms_error(seg: np.ndarray, pp: float, t_a: float, t_b: float, ref_times: np.ndarray,
+                    ref_values: np.ndarray) -> float:
+    """``sqrt(mean((ω_m − ω*)²))`` over ``[t_a, t_b]`` in rpm.
+
+    ``ω_m`` is the shaft speed of each recorded segment (the mid-segment speed its propagation
+    used, ``omega_e / pp``; within a segment of at most one period the speed changes by
+    ``|T − T_L| Ts / J``), ``ω*`` the speed reference ``ref_values[i]`` [rad/s] from
+    ``ref_times[i]`` [s]; the integral over the pieces between segment edges and reference steps is
+    exact for that piecewise-constant speed.
+    """
+    starts = seg["t"]
+    inside = (starts > t_a) & (starts < t_b)
+    steps = ref_times[(ref_times > t_a) & (ref_times < t_b)]
+    edges = np.unique(np.concatenate(([t_a, t_b], starts[inside], steps)))
+    left = edges[:-1]
+    i_seg = np.clip(np.searchsorted(starts, left, side="right") - 1, 0, seg.size - 1)
+    i_ref = np.clip(np.searchsorted(ref_times, left, side="right") - 1, 0, ref_times.size - 1)
+    err = seg["omega_e"][i_seg] / pp - ref_values[i_ref]
+    return math.sqrt(float(np.sum(err * err * np.diff(edges))) / (t_b - t_a)) * 60.0 / (2.0 * math.pi)

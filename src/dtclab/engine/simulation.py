@@ -15,21 +15,25 @@ import numpy as np
 
 from ..control.builtin import control_params, new_plans, new_samples
 from ..control.compiled import CompiledController
+from ..control.fieldweakening import field_weakening, flux_reference
+from ..control.speed import speed_params, speed_reference
 from ..control.params import PLAN_SEGMENTS
 from ..control.protocol import Controller, Measurement, check_controller, check_plan
 from .health import divergence_error, first_bad_period, operating_point_warnings
-from .loop import RUNAWAY, dead_time_cache, execute_period_at, plant_state_ok_at, run_builtin, run_user, speed_cache, take_samples_at
+from .loop import (RUNAWAY, dead_time_cache, execute_period_at, plant_state_ok_at, references_at, run_builtin, run_user,
+                   speed_cache, take_samples_at)
 from ..common.errors import DtclabInputError
 from ..model.machine import rpm_to_rad_s
 from ..model.converter import InverterParams, inverter_params
-from ..model.mechanics import MechanicalParams
-from .metrics import compute_metrics
+from ..model.mechanics import LOAD_MODELS, MechanicalParams
+from .metrics import compute_metrics, speed_rms_error
 from ..model.propagation import stator_current
 from ..model.propagation import torque as plant_torque
-from ..common.records import CONTROLLER_STATE_DTYPE, LOG_DTYPE, MAX_PLAN_SEGMENTS, PLANT_STATE_DTYPE, SEGMENT_DTYPE
+from ..common.records import (CONTROLLER_STATE_DTYPE, LOG_DTYPE, MAX_PLAN_SEGMENTS, PLANT_STATE_DTYPE, SEGMENT_DTYPE,
+                              SPEED_STATE_DTYPE)
 from .result import Result, Waveforms
 from ..input.scenario import Scenario, load_scenario
-from ..input.timeline import first_periods
+from ..input.timeline import first_period, first_periods
 from ..model.sensing import IDEAL_SENSORS, SensorParams, seed_noise
 from ..model.steady import steady_state
 from .trajectory import evaluate_at
@@ -79,13 +83,30 @@ def inverter_of(sc: Scenario) -> InverterParams:
 
 
 def initial_state(sc: Scenario) -> tuple[complex, complex]:
-    """Initial ``(ψ_s, ψ_r)`` [Wb]: zero, or the plant's steady state at (ψ*, T*, speed)."""
+    """Initial ``(ψ_s, ψ_r)`` [Wb]: zero, or the plant's steady state at (ψ*, T*, speed), ψ* the
+    field-weakening flux at that speed when the law is on."""
     if sc.operation.initial == "zero":
         return 0j, 0j
     plant = sc.plant_machine()
-    omega_e = plant.pp * rpm_to_rad_s(sc.operation.speed_rpm)
-    psi_s, psi_r, _ = steady_state(plant, sc.flux_ref, sc.operation.torque_ref, omega_e)
+    omega_m = rpm_to_rad_s(sc.operation.speed_rpm)
+    psi = flux_reference(field_weakening(sc), sc.inverter.vdc, omega_m)
+    psi_s, psi_r, _ = steady_state(plant, psi, sc.operation.torque_ref, plant.pp * omega_m)
     return psi_s, psi_r
+
+
+def _drive(sc: Scenario, ts: float) -> tuple:
+    """The outer loops and the load of the compiled loop (``drive`` of :func:`dtclab.engine.loop._periods`):
+    the speed controller, its reference schedule (first periods, rad/s) and state, the field
+    weakening, the load steps (times [s], settings [N·m])."""
+    op = sc.operation
+    sp = speed_params(sc, first_period(op.magnetize, ts))
+    times, values = speed_reference(sc)
+    sstate = np.zeros(1, SPEED_STATE_DTYPE)
+    if op.initial == "steady":  # bumpless: the integrator holds the torque of the steady start
+        sstate[0]["integral"] = min(max(op.torque_ref, -sp.limit), sp.limit)
+    loads = (np.asarray([float(x[0]) for x in op.load_steps], dtype=np.float64),
+             np.asarray([float(x[1]) for x in op.load_steps], dtype=np.float64))
+    return (sp, first_periods(times, ts), np.asarray(values, dtype=np.float64), sstate, field_weakening(sc), loads)
 
 
 class _Run:
@@ -101,8 +122,9 @@ class _Run:
         self.delay = sc.control.delay
         self.vdc = sc.inverter.vdc
         self.sample_times = tuple(sc.sample_times)
-        self.mech = MechanicalParams(int(op.mechanics), self.plant.J, self.plant.B, op.load_torque,
-                                     float(self.plant.pp))
+        load_speed = rpm_to_rad_s(sc.load_speed_rpm) if op.load_model != "constant" else 1.0
+        self.mech = MechanicalParams(int(sc.mechanics), self.plant.J, self.plant.B, op.load_torque,
+                                     float(self.plant.pp), LOAD_MODELS[op.load_model], load_speed)
         self.sens = _sensor_params(sc)
         self.inv = inverter_of(sc)
         self.ref_times, self.ref_values = _reference(sc)
@@ -113,13 +135,16 @@ class _Run:
         self.pst[0]["psi_s"] = psi_s0
         self.pst[0]["psi_r"] = psi_r0
         self.pst[0]["omega_m"] = rpm_to_rad_s(op.speed_rpm)
+        self.pst[0]["load"] = op.load_torque
+        self.drive = _drive(sc, self.ts)
         self.plans = new_plans(self.n, self.ts)
-        self.samples = new_samples(self.sample_times)
+        self.samples = new_samples(self.sample_times, flux_reference(self.drive[4], self.vdc, self.pst[0]["omega_m"]))
         # written before read (the segments up to n_segments; every log row by the built-in
         # controllers): no zero-filling, which also spares the page faults of fresh zero pages
         # (with inverter events, each command's end of blanking and up to 3 carried over add one each)
+        # (and each load step one more)
         per_period = plan_width + len(self.sample_times) + (plan_width + 3 if self.inv.events else 0)
-        self.seg = np.empty(self.n * per_period + 1, SEGMENT_DTYPE)
+        self.seg = np.empty(self.n * per_period + 1 + len(op.load_steps), SEGMENT_DTYPE)
         self.log = (np.empty if log_written else np.zeros)(self.n, LOG_DTYPE)
         seed_noise(sc.sensing.seed)
 
@@ -139,7 +164,7 @@ def _run_compiled(run: _Run, progress: Optional[ProgressFn]) -> None:
     for k0 in range(0, run.n, CHUNK_PERIODS):
         k1 = min(k0 + CHUNK_PERIODS, run.n)
         bad, _ = run_builtin(k0, k1, run.m, run.mech, run.sens, run.inv, run.vdc, run.ts, run.delay, run.ref_periods,
-                             run.ref_values, cp, cstate, run.samples, run.plans, run.pst, run.seg, run.log)
+                             run.ref_values, cp, cstate, run.samples, run.plans, run.pst, run.seg, run.log, run.drive)
         _check_health(run, bad, k0)
         if progress is not None:
             progress(k1, run.n)
@@ -153,7 +178,7 @@ def _run_compiled_user(run: _Run, ctrl: CompiledController, progress: Optional[P
         k1 = min(k0 + CHUNK_PERIODS, run.n)
         k, fault = run_user(step, k0, k1, run.m, run.mech, run.sens, run.inv, run.vdc, run.ts, run.delay,
                             run.ref_periods, run.ref_values, cp, cstate, run.samples, run.plans, run.pst, run.seg,
-                            run.log, ctrl.plan_segments)
+                            run.log, run.drive, ctrl.plan_segments)
         if k >= 0 and fault != RUNAWAY:
             raise DtclabInputError("controller.plan", f"invalid plan for period {k + run.delay} (computed in "
                                    f"period {k}): {PLAN_FAULTS[fault]}")
@@ -182,27 +207,31 @@ def _run_python(run: _Run, controller: Controller, progress: Optional[ProgressFn
     dcache = dead_time_cache(run.m, speed[2], run.inv, run.ts)
     every = max(run.n // 100, 1)
     i_ref = 0
+    outer = run.drive[0].enabled or run.drive[4].enabled
 
     def decide(k: int) -> None:
         nonlocal i_ref
         while i_ref + 1 < run.ref_periods.size and run.ref_periods[i_ref + 1] <= k:
             i_ref += 1
         t_ref = float(run.ref_values[i_ref])
+        if outer:
+            t_ref = float(references_at(k, t_ref, run.drive, run.samples, run.vdc))
         smp = run.samples[0]
         meas = Measurement(k, k * run.ts, run.sample_times, smp["i_s"][:ns].copy(), run.vdc,
-                           float(smp["omega_m"]), t_ref, smp["psi_true"][:ns].copy())
+                           float(smp["omega_m"]), t_ref, smp["psi_true"][:ns].copy(), float(smp["flux_ref"]))
         _store_user_plan(run, k, controller.plan(meas))
         row = run.log[k]
         row["t"] = k * run.ts + run.sample_times[-1]
         row["t_apply"] = (k + delay) * run.ts
         row["torque_ref"] = t_ref
+        row["flux_ref"] = meas.flux_ref
 
     for k in range(run.n):
         if delay == 0:
             take_samples_at(run.m, run.sens, run.pst, run.samples)
             decide(k)
         execute_period_at(k, run.m, run.mech, run.sens, run.inv, run.vdc, run.ts, delay, run.samples, run.plans,
-                          run.pst, run.seg, *speed, dcache)
+                          run.pst, run.seg, *speed, dcache, run.drive[5])
         if not plant_state_ok_at(run.pst):
             raise divergence_error(run.sc, run.pst[0], k)
         if delay == 1:
@@ -267,12 +296,44 @@ def simulate(scenario: "Scenario | dict | str | None" = None, controller: Option
         run = _Run(sc, MAX_PLAN_SEGMENTS)
         _run_python(run, controller, progress)
     seg = run.seg[: run.pst[0]["n_segments"]]
-    metrics = compute_metrics(run.m, seg, sc.operation.settle, sc.operation.duration, sc.flux_ref,
-                              run.ref_times, run.ref_values)
-    metrics["warnings"] = operating_point_warnings(sc, run.plant, run.m, metrics)
+    ref_times, ref_values, flux_ref = _given_references(run)
+    op = sc.operation
+    metrics = compute_metrics(run.m, seg, op.settle, op.duration, flux_ref, ref_times, ref_values)
+    metrics["speed_rms_error"] = None
+    if run.drive[0].enabled:
+        times, values = speed_reference(sc)
+        metrics["speed_rms_error"] = speed_rms_error(seg, run.plant.pp, op.settle, op.duration, np.asarray(times),
+                                                     np.asarray(values))
+    flux_ref_mean = None
+    if run.drive[4].enabled:
+        inside = (run.log["t_apply"] >= op.settle) & (run.log["t_apply"] < op.duration)
+        flux_ref_mean = float(run.log["flux_ref"][inside].mean()) if inside.any() else None
+    metrics["warnings"] = operating_point_warnings(sc, run.plant, run.m, metrics, flux_ref_mean)
     dense = None
     if sc.output.dt > 0:
         dense = dense_output(run.m, seg, sc.output_start, sc.operation.duration, sc.output.dt)
     return Result(scenario=sc, plant=run.plant, segments=seg, log=run.log, plans=run.plans, metrics=metrics,
                   dense=dense, final_speed=float(run.pst[0]["omega_m"]),
-                  torque_reference=(tuple(run.ref_times), tuple(run.ref_values)))
+                  torque_reference=(tuple(ref_times), tuple(ref_values)))
+
+
+def _changes(times: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """A piecewise-constant schedule reduced to the instants where its value changes."""
+    keep = np.ones(values.size, dtype=bool)
+    keep[1:] = values[1:] != values[:-1]
+    return times[keep], values[keep]
+
+
+def _given_references(run: _Run):
+    """The references the controller was given: the torque schedule ``(times [s], values [N·m])`` —
+    the speed loop's T* per period from the log when it runs — and the flux reference, a constant
+    [Wb] or, with field weakening, the log's ``(times, values)`` per period; fills the log's
+    ``flux_ref`` when it is constant."""
+    t_k = run.ts * np.arange(run.n)
+    if run.drive[4].enabled:
+        flux = _changes(t_k, run.log["flux_ref"].copy())
+    else:
+        run.log["flux_ref"] = flux = run.sc.flux_ref
+    if run.drive[0].enabled:
+        return (*_changes(t_k, run.log["torque_ref"].copy()), flux)
+    return run.ref_times, run.ref_values, flux

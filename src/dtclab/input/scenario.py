@@ -107,6 +107,14 @@ class ControlSection(BaseModel):
     horizon: int = _f(1, "periods", ge=1, le=MAX_HORIZON)
     flux_weight: float = _f(1.0, "-", ge=0, le=1e6)
     switching_weight: float = _f(0.0, "-", ge=0, le=1e6)
+    speed_control: Literal["none", "pi"] = "none"
+    speed_kp: Optional[float] = _f(None, "N·m·s/rad", gt=0, le=1e6)
+    speed_ki: Optional[float] = _f(None, "N·m/rad", gt=0, le=1e9)
+    speed_bandwidth: Optional[float] = _f(None, "rad/s", gt=0, le=1e5)
+    speed_divider: int = _f(10, "periods", ge=1, le=10_000)
+    torque_limit: Optional[float] = _f(None, "N·m", gt=0, le=1e7)
+    field_weakening: bool = False
+    field_weakening_margin: float = _f(0.9, "-", gt=0, le=1.2)
 
 
 class OperationSection(BaseModel):
@@ -122,6 +130,11 @@ class OperationSection(BaseModel):
     magnetize: float = _f(0.0, "s", ge=0, le=1e4)
     mechanics: bool = False
     load_torque: float = _f(0.0, "N·m", ge=-1e7, le=1e7)
+    load_steps: list[list[float]] = _f([], "[s, N·m]")
+    load_model: Literal["constant", "linear", "quadratic"] = "constant"
+    load_speed_rpm: Optional[float] = _f(None, "rpm", gt=0, le=1e5)
+    speed_ref_rpm: Optional[float] = _f(None, "rpm", ge=-1e5, le=1e5)
+    speed_ref_steps: list[list[float]] = _f([], "[s, rpm]")
 
 
 class SensingSection(BaseModel):
@@ -199,20 +212,50 @@ class Scenario(BaseModel):
                           lambda: self.nominal_machine().scaled(**self.control.model_scale.model_dump()))
 
     def resolved(self) -> "Scenario":
-        """This scenario with every derived default (flux reference, sample times, output start) filled in."""
+        """This scenario with every derived default filled in: flux reference, sample times, output
+        start; with a speed loop, the mechanics it implies and its speed reference; the load speed
+        of a speed-dependent load."""
+        op = self.operation
+        pi = self.control.speed_control == "pi"
         if (self.control.flux_ref is not None and self.control.sample_times is not None
-                and self.output.start is not None):
+                and self.output.start is not None and (not pi or (op.mechanics and op.speed_ref_rpm is not None))
+                and (op.load_model == "constant" or op.load_speed_rpm is not None)):
             return self
         # the derived values are valid by construction: no second validation needed
         control = self.control.model_copy(update={"flux_ref": self.flux_ref, "sample_times": list(self.sample_times)})
         output = self.output.model_copy(update={"start": self.output_start})
-        return self.model_copy(update={"control": control, "output": output})
+        update: dict = {}
+        if pi:
+            update.update(mechanics=True, speed_ref_rpm=op.speed_ref_rpm if op.speed_ref_rpm is not None else op.speed_rpm)
+        if op.load_model != "constant":
+            update["load_speed_rpm"] = self.load_speed_rpm
+        operation = op.model_copy(update=update) if update else op
+        return self.model_copy(update={"control": control, "output": output, "operation": operation})
 
     @property
     def flux_ref(self) -> float:
         """Flux reference [Wb]: ``control.flux_ref`` or the machine's nominal flux."""
         c = self.control.flux_ref
         return c if c is not None else self.nominal_machine().psi_nom
+
+    @property
+    def mechanics(self) -> bool:
+        """Whether the shaft's speed is simulated: ``operation.mechanics``, implied by a speed loop."""
+        return self.operation.mechanics or self.control.speed_control == "pi"
+
+    @property
+    def load_speed_rpm(self) -> float:
+        """The speed [rpm] at which the load settings are the load (linear and quadratic models):
+        ``operation.load_speed_rpm``, else the magnitude of the speed reference (with a speed loop)
+        or of the initial speed."""
+        op = self.operation
+        if op.load_speed_rpm is not None:
+            return op.load_speed_rpm
+        ref = op.speed_ref_rpm if op.speed_ref_rpm is not None else op.speed_rpm
+        if ref == 0.0:
+            raise DtclabInputError("operation.load_speed_rpm", f"must be given (> 0 rpm) for operation.load_model = "
+                                   f"{op.load_model!r}: the speed reference is 0 rpm")
+        return abs(ref)
 
     @property
     def sample_times(self) -> tuple[float, ...]:
@@ -302,16 +345,23 @@ def _check_cross(sc: Scenario) -> None:
             raise DtclabInputError("control.sample_times", f"the predictive controller extrapolates from exactly 2 samples, got {list(st)}")
     if c.kind in ("kang_sul", "shyu", "conventional", "svm", "deadbeat", "mptc") and st[0] != 0.0:
         raise DtclabInputError("control.sample_times", f"the {c.kind} controller samples at t_k: the first instant must be 0.0, got {list(st)}")
-    for i, stp in enumerate(op.torque_steps):
-        if len(stp) != 2:
-            raise DtclabInputError(f"operation.torque_steps[{i}]", f"must be a pair [time s, torque N·m], got {stp}")
-        if not (0.0 <= stp[0] <= op.duration):
-            raise DtclabInputError(f"operation.torque_steps[{i}]", f"time must lie in [0, operation.duration = {op.duration}] s, got {stp[0]}")
-        if abs(stp[1]) > 1e7:
-            raise DtclabInputError(f"operation.torque_steps[{i}]", f"torque must lie in [-1e7, 1e7] N·m, got {stp[1]}")
-    times = [s[0] for s in op.torque_steps]
-    if any(b <= a for a, b in zip(times, times[1:])):
-        raise DtclabInputError("operation.torque_steps", f"times must be strictly increasing, got {times}")
+    _check_steps(op.torque_steps, "operation.torque_steps", "torque", "N·m", 1e7, op.duration)
+    _check_steps(op.load_steps, "operation.load_steps", "load torque", "N·m", 1e7, op.duration)
+    _check_steps(op.speed_ref_steps, "operation.speed_ref_steps", "speed", "rpm", 1e5, op.duration)
+    if c.speed_control == "pi":
+        if op.torque_steps:
+            raise DtclabInputError("operation.torque_steps", "the speed loop sets T* (control.speed_control = 'pi'): "
+                                   "give operation.speed_ref_steps or operation.load_steps instead")
+    else:
+        for key, given in (("operation.speed_ref_rpm", op.speed_ref_rpm is not None),
+                           ("operation.speed_ref_steps", bool(op.speed_ref_steps))):
+            if given:
+                raise DtclabInputError(key, "is the speed loop's reference: needs control.speed_control = 'pi'")
+    if op.load_steps and not sc.mechanics:
+        raise DtclabInputError("operation.load_steps", "acts on the shaft: needs operation.mechanics = true (or "
+                               "control.speed_control = 'pi', which implies it)")
+    if op.load_model != "constant":
+        sc.load_speed_rpm  # noqa: B018 - raises when there is no speed to give the load at
     out = sc.output
     if out.dt > 0:
         if out.dt < 1e-8:
@@ -322,6 +372,21 @@ def _check_cross(sc: Scenario) -> None:
         n = (op.duration - start) / out.dt
         if n > MAX_DENSE_POINTS:
             raise DtclabInputError("output.dt", f"gives {n:.3g} dense points; allowed: at most {MAX_DENSE_POINTS} (raise output.dt or output.start)")
+
+
+def _check_steps(steps: list, key: str, what: str, unit: str, bound: float, duration: float) -> None:
+    """A schedule ``[[time s, value], …]``: pairs, times in [0, duration] and strictly increasing,
+    values within ±bound."""
+    for i, stp in enumerate(steps):
+        if len(stp) != 2:
+            raise DtclabInputError(f"{key}[{i}]", f"must be a pair [time s, {what} {unit}], got {stp}")
+        if not (0.0 <= stp[0] <= duration):
+            raise DtclabInputError(f"{key}[{i}]", f"time must lie in [0, operation.duration = {duration}] s, got {stp[0]}")
+        if abs(stp[1]) > bound:
+            raise DtclabInputError(f"{key}[{i}]", f"{what} must lie in [{-bound:g}, {bound:g}] {unit}, got {stp[1]}")
+    times = [s[0] for s in steps]
+    if any(b <= a for a, b in zip(times, times[1:])):
+        raise DtclabInputError(key, f"times must be strictly increasing, got {times}")
 
 
 def _check_leakage(sec: MachineSection) -> None:

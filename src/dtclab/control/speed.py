@@ -1,0 +1,148 @@
+"""The speed loop: a discrete PI controller that produces the torque reference T*.
+
+``control.speed_control = "pi"``: every ``N = control.speed_divider`` control periods (the speed
+loop's period ``T_sp = N·Ts``), from the first period after the pre-magnetisation on, the
+controller reads the measured speed ``ω_n`` (the engine's first sample of the period) and the
+speed reference ``ω*_n`` in force (``operation.speed_ref_rpm`` and ``operation.speed_ref_steps``,
+each seen from the first period at or after its time, :mod:`dtclab.input.timeline`)::
+
+    e_n  = ω*_n − ω_n
+    u_n  = K_p e_n + I_n
+    T*_n = sat(u_n) = min(max(u_n, −T_lim), T_lim)          (control.torque_limit)
+    I_{n+1} = I_n + K_i T_sp e_n     unless u_n is beyond a limit and e_n pushes it further
+
+(the positional PI with a forward-Euler integrator; anti-windup by conditional integration, the
+integrator clamped to ±T_lim). T*_n is held until the next update; during the pre-magnetisation
+T* is zero and the integrator is held. With ``operation.initial = "steady"`` the integrator starts
+at ``operation.torque_ref`` (the torque of the steady state the run starts from: a bumpless start),
+else at zero.
+
+**Default gains** (``control.speed_kp``, ``control.speed_ki`` not given), from the machine's
+inertia J and a stated bandwidth ω_c (``control.speed_bandwidth`` [rad/s], default ``0.1/T_sp``:
+a decade below the speed loop's sampling rate)::
+
+    K_p = J ω_c,        K_i = J ω_c² / 4
+
+With the shaft ``J dω/dt = T − T_L`` and an ideal torque actuator the continuous loop
+``J s² + K_p s + K_i = J (s + ω_c/2)²`` has a double pole at ``−ω_c/2``; the open loop
+``(K_p + K_i/s)/(J s)`` crosses unity at ≈ ω_c (``|L(jω_c)| = √(1 + 1/16)``) with 76° phase margin.
+Sampled with the hold of T* over ``T_sp``, ``x = ω_c T_sp``, the discrete loop
+``ω_{n+1} = ω_n + (T_sp/J)(u_n − T_L)``, ``I_{n+1} = I_n + K_i T_sp e_n`` has the characteristic
+polynomial ``λ² − (2 − x) λ + (1 − x + x²/4) = (λ − (1 − x/2))²``: a double pole at
+``1 − ω_c T_sp/2`` (no overshoot to a load step's integral, none oscillatory). T_nom sets the
+default torque limit (``control.torque_limit`` = the machine's T_nom).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numba
+
+from ..model.machine import rpm_to_rad_s
+
+#: The default bandwidth is this fraction of the speed loop's sampling rate: ω_c = 0.1 / T_sp.
+BANDWIDTH_PER_SAMPLE = 0.1
+
+
+class SpeedParams(NamedTuple):
+    """The speed controller as the compiled engine reads it.
+
+    Attributes
+    ----------
+    enabled : int
+        1: T* comes from the speed loop; 0: from the torque schedule.
+    kp : float
+        Proportional gain K_p [N·m/(rad/s)].
+    ki : float
+        Integral gain K_i [N·m/rad].
+    limit : float
+        Torque limit T_lim [N·m], > 0.
+    divider : int
+        Control periods per speed-loop period N [-].
+    ts : float
+        Control period Ts [s].
+    k_start : int
+        First period the loop runs in (the first after the pre-magnetisation); before it T* = 0.
+    """
+
+    enabled: int
+    kp: float
+    ki: float
+    limit: float
+    divider: int
+    ts: float
+    k_start: int
+
+
+#: The speed loop off (T* from the torque schedule).
+NO_SPEED_LOOP = SpeedParams(0, 0.0, 0.0, 1.0, 1, 1.0, 0)
+
+
+def default_bandwidth(ts: float, divider: int) -> float:
+    """Default speed-loop bandwidth ω_c = 0.1 / (N·Ts) [rad/s] (module docstring)."""
+    return BANDWIDTH_PER_SAMPLE / (divider * ts)
+
+
+def default_speed_gains(inertia: float, bandwidth: float) -> tuple[float, float]:
+    """Default PI gains ``(K_p [N·m·s/rad], K_i [N·m/rad])`` = ``(J ω_c, J ω_c²/4)`` for the inertia
+    J [kg·m²] and the bandwidth ω_c [rad/s] (module docstring)."""
+    return inertia * bandwidth, 0.25 * inertia * bandwidth * bandwidth
+
+
+def speed_params(scenario, k_start: int) -> SpeedParams:
+    """The speed controller of a resolved scenario (``control.speed_*``, ``control.torque_limit``),
+    running from period ``k_start`` on; :data:`NO_SPEED_LOOP` without ``speed_control = "pi"``."""
+    c = scenario.control
+    if c.speed_control != "pi":
+        return NO_SPEED_LOOP
+    machine = scenario.controller_machine()
+    bandwidth = c.speed_bandwidth if c.speed_bandwidth is not None else default_bandwidth(c.ts, c.speed_divider)
+    kp, ki = default_speed_gains(machine.J, bandwidth)
+    limit = c.torque_limit if c.torque_limit is not None else machine.T_nom
+    return SpeedParams(1, float(c.speed_kp if c.speed_kp is not None else kp),
+                       float(c.speed_ki if c.speed_ki is not None else ki), float(limit), int(c.speed_divider),
+                       float(c.ts), int(k_start))
+
+
+def speed_reference(scenario) -> tuple[list[float], list[float]]:
+    """The speed reference schedule ``(times [s], values [rad/s])``: ``operation.speed_ref_rpm``
+    (default: the initial speed) from t = 0, then ``operation.speed_ref_steps``."""
+    op = scenario.operation
+    first = op.speed_ref_rpm if op.speed_ref_rpm is not None else op.speed_rpm
+    times = [0.0] + [float(s[0]) for s in op.speed_ref_steps]
+    values = [rpm_to_rad_s(first)] + [rpm_to_rad_s(float(s[1])) for s in op.speed_ref_steps]
+    return times, values
+
+
+@numba.njit(cache=True, inline="always")
+def pi_update(sp, ss, error: float) -> float:
+    """One update of the PI (module docstring) for the speed error ``error`` [rad/s]: returns T*
+    [N·m] and advances the integrator in the state record ``ss``."""
+    u = sp.kp * error + ss.integral
+    t_ref = u
+    hold = False
+    if u > sp.limit:
+        t_ref = sp.limit
+        hold = error > 0.0
+    elif u < -sp.limit:
+        t_ref = -sp.limit
+        hold = error < 0.0
+    if not hold:
+        i = ss.integral + sp.ki * (sp.divider * sp.ts) * error
+        ss.integral = min(max(i, -sp.limit), sp.limit)
+    return t_ref
+
+
+@numba.njit(cache=True, inline="always")
+def speed_torque_ref(sp, ss, k: int, ref_periods, ref_values, omega_m: float) -> float:
+    """T* [N·m] of period ``k`` from the measured speed ``omega_m`` [rad/s]: zero before
+    ``sp.k_start`` (the integrator held), a PI update every ``sp.divider`` periods from it, held in
+    between. The reference is ``ref_values[i]`` [rad/s] from period ``ref_periods[i]`` on."""
+    if k < sp.k_start:
+        return 0.0
+    if (k - sp.k_start) % sp.divider == 0:
+        while ss.i_ref + 1 < ref_periods.shape[0] and ref_periods[ss.i_ref + 1] <= k:
+            ss.i_ref += 1
+        ss.torque_ref = pi_update(sp, ss, ref_values[ss.i_ref] - omega_m)
+    return ss.torque_ref
