@@ -121,3 +121,41 @@ def test_zero_estimator_start_keeps_the_initial_flux_as_offset():
     assert np.max(np.abs(res.log["flux_est"] - np.abs(ps - psi0))) < 2e-5
     true_start = run(**{"operation.duration": 0.02, "operation.settle": 0.01})
     assert true_start.log["flux_est"][0] == pytest.approx(abs(psi0), rel=1e-12)
+
+
+MODEL_KINDS = ["kang_sul", "shyu", "svm", "deadbeat", "mptc"]
+
+
+def _prediction_error(res) -> float:
+    """rms of (the torque the decision predicted for the start of its applied period − the true
+    torque there), over the second half of the run."""
+    lg = res.log[res.log.size // 2: -1]
+    return float(np.sqrt(np.mean((lg["torque_ctl"] - res.torque_at(lg["t_apply"])) ** 2)))
+
+
+@pytest.mark.parametrize("kind", MODEL_KINDS)
+def test_compensation_reaches_the_predictions_through_the_plan_in_flight(kind):
+    """With the true flux (ideal estimator) and an exact model, what is left of the prediction
+    error through the plan in flight is the inverter's: 0.1–0.3 N·m with t_d = 3 µs and 1.5 V
+    drops, ~1e-12 ideal. Compensated (the plan's expected volt-seconds on ψ_s), it falls to at most
+    half (measured 0.12–0.42 of it)."""
+    real = {"control.kind": kind, "control.estimator": "ideal", "inverter.dead_time": TD,
+            "inverter.threshold_voltage": 1.5, "operation.duration": 0.05, "operation.settle": 0.02}
+    ideal = _prediction_error(run(**{**real, "inverter.dead_time": 0.0, "inverter.threshold_voltage": 0.0}))
+    plain = _prediction_error(run(**real))
+    comp = _prediction_error(run(**real, **{"control.deadtime_compensation": True}))
+    assert ideal < 1e-10 * 35.0 and plain > 0.05
+    assert comp < 0.5 * plain
+
+
+@pytest.mark.parametrize("kind", ["shyu", "deadbeat"])
+def test_compensated_mean_torque_is_the_ideal_inverters(kind):
+    """Dead time and drops cost Shyu's design 0.93 N·m of mean torque (9.99 → 9.06 N·m) and the
+    deadbeat 2.98 N·m; with the compensation in the estimator, the predictions and (deadbeat) the
+    volt-second reference, what is left is at most 15 % of that loss (measured 7.5 %, 2.4 %)."""
+    real = {"control.kind": kind, "inverter.dead_time": TD, "inverter.threshold_voltage": 1.5}
+    ideal = run(**{"control.kind": kind}).metrics["torque_mean"]
+    plain = run(**real).metrics["torque_mean"]
+    comp = run(**real, **{"control.deadtime_compensation": True}).metrics["torque_mean"]
+    assert ideal - plain > 0.5
+    assert abs(ideal - comp) < 0.15 * (ideal - plain)

@@ -87,3 +87,41 @@ def test_magnetize_is_validated():
         dtclab.load_scenario(None, {"operation.magnetize": 0.5, "operation.initial": "zero"})
     with pytest.raises(dtclab.DtclabInputError, match="control.estimator_init"):
         dtclab.load_scenario(None, {"control.estimator_init": "half"})
+
+
+@pytest.mark.parametrize("kind", ["kang_sul", "shyu", "svm", "deadbeat", "mptc"])
+def test_hand_over_from_the_magnetising_plans_to_a_model_controller(kind):
+    """The first decision after the pre-magnetisation predicts through a magnetising plan in flight
+    (delay 1): with the true flux, an exact model and the rotor held (the model's speed is the
+    plant's) its predicted torque at the start of the applied period is the plant's, to rounding
+    (measured ≤ 2.5e-11 N·m; a stale forced response ``pc_plan`` misses by a whole period's
+    volt-seconds); MPTC's switching-state memory is the state the last magnetising plan left the
+    inverter in."""
+    res = start(kind, **{"control.estimator": "ideal", "operation.mechanics": False, "operation.duration": 0.15,
+                         "operation.settle": 0.12})
+    ts = res.scenario.control.ts
+    k0 = int(math.ceil(MAG / ts - 1e-6)) - 1  # the first period whose decision applies after MAG
+    lg = res.log[k0: k0 + 20]
+    assert lg["t_apply"][0] >= MAG > lg["t_apply"][0] - ts
+    predicted = lg["torque_ctl"]
+    true = res.torque_at(lg["t_apply"])
+    assert np.max(np.abs(predicted - true)) < 3e-10
+    assert np.max(np.abs(true)) > 1.0  # the torque did start
+    if kind == "mptc":
+        from dtclab.common.records import CONTROLLER_STATE_DTYPE
+        from dtclab.control.builtin import control_params
+        from dtclab.engine.loop import run_builtin
+        from dtclab.engine.simulation import _Run
+        from dtclab.model.inverter import resolve_state
+
+        run = _Run(res.scenario, 1, log_written=True)
+        cs = np.zeros(1, CONTROLLER_STATE_DTYPE)
+        cp = control_params(run.sc, run.psi_hat0)
+        active = 0
+        for k in range(k0):  # after each magnetising decision (it issued plan k + 1)
+            run_builtin(k, k + 1, run.m, run.mech, run.sens, run.inv, run.vdc, run.ts, run.delay, run.ref_periods,
+                        run.ref_values, cp, cs, run.samples, run.plans, run.pst, run.seg, run.log, run.drive)
+            applied = resolve_state(int(run.plans[k + 1]["vec"][0]), int(run.pst[0]["switch_state"]))
+            assert cs[0]["sw_state"] == applied, k
+            active += applied not in (0, 7)
+        assert active > 10

@@ -8,11 +8,16 @@ each seen from the first period at or after its time, :mod:`dtclab.input.timelin
 
     e_n  = ω*_n − ω_n
     u_n  = K_p e_n + I_n
-    T*_n = sat(u_n) = min(max(u_n, −T_lim), T_lim)          (control.torque_limit)
+    T*_n = sat(u_n) = min(max(u_n, −T_lim), T_lim)
     I_{n+1} = I_n + K_i T_sp e_n     unless u_n is beyond a limit and e_n pushes it further
 
 (the positional PI with a forward-Euler integrator; anti-windup by conditional integration, the
-integrator clamped to ±T_lim). T*_n is held until the next update; during the pre-magnetisation
+integrator clamped to ±T_lim). The limit is ``T_lim = min(control.torque_limit, 0.8·T_po(ψ*))``:
+the pull-out torque at the period's stator-flux reference ψ* (the samples' ``flux_ref``: lower
+with field weakening), ``T_po(ψ) = (3/4) pp Lm² ψ² / (σ Ls² Lr)`` (:mod:`dtclab.model.steady`:
+no steady state holds a larger torque at that stator flux), of the controller's model; 80 % keeps
+the drive on the stable, small-slip side. (The 0.37 kW preset's rated 2.5 N·m is above its
+pull-out torque of 1.29 N·m at 0.5717 Wb.) T*_n is held until the next update; during the pre-magnetisation
 T* is zero and the integrator is held. With ``operation.initial = "steady"`` the integrator starts
 at ``operation.torque_ref`` (the torque of the steady state the run starts from: a bumpless start),
 else at zero.
@@ -35,6 +40,7 @@ default torque limit (``control.torque_limit`` = the machine's T_nom).
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numba
@@ -64,6 +70,9 @@ class SpeedParams(NamedTuple):
         Control period Ts [s].
     k_start : int
         First period the loop runs in (the first after the pre-magnetisation); before it T* = 0.
+    pullout : float
+        ``0.8·T_po(ψ)/ψ²`` [N·m/Wb²]: the limit at the flux reference ψ is at most ``pullout·ψ²``
+        (``inf``: no such bound).
     """
 
     enabled: int
@@ -73,10 +82,18 @@ class SpeedParams(NamedTuple):
     divider: int
     ts: float
     k_start: int
+    pullout: float = math.inf
 
 
 #: The speed loop off (T* from the torque schedule).
 NO_SPEED_LOOP = SpeedParams(0, 0.0, 0.0, 1.0, 1, 1.0, 0)
+#: The speed loop's torque is at most this share of the pull-out torque at ψ*.
+PULL_OUT_SHARE = 0.8
+
+
+def pullout_torque(machine, psi: float) -> float:
+    """Pull-out torque [N·m] at the stator flux ``psi`` [Wb]: ``(3/4) pp Lm² ψ² / (σ Ls² Lr)``."""
+    return 0.75 * machine.pp * machine.Lm**2 * psi * psi / (machine.sigma * machine.Ls**2 * machine.Lr)
 
 
 def default_bandwidth(ts: float, divider: int) -> float:
@@ -102,7 +119,13 @@ def speed_params(scenario, k_start: int) -> SpeedParams:
     limit = c.torque_limit if c.torque_limit is not None else machine.T_nom
     return SpeedParams(1, float(c.speed_kp if c.speed_kp is not None else kp),
                        float(c.speed_ki if c.speed_ki is not None else ki), float(limit), int(c.speed_divider),
-                       float(c.ts), int(k_start))
+                       float(c.ts), int(k_start), PULL_OUT_SHARE * pullout_torque(machine, 1.0))
+
+
+@numba.njit(cache=True, inline="always")
+def torque_limit(sp, flux_ref: float) -> float:
+    """T_lim [N·m] at the flux reference ``flux_ref`` [Wb]: ``min(sp.limit, sp.pullout·ψ*²)``."""
+    return min(sp.limit, sp.pullout * flux_ref * flux_ref)
 
 
 def speed_reference(scenario) -> tuple[list[float], list[float]]:
@@ -116,33 +139,34 @@ def speed_reference(scenario) -> tuple[list[float], list[float]]:
 
 
 @numba.njit(cache=True, inline="always")
-def pi_update(sp, ss, error: float) -> float:
-    """One update of the PI (module docstring) for the speed error ``error`` [rad/s]: returns T*
-    [N·m] and advances the integrator in the state record ``ss``."""
+def pi_update(sp, ss, error: float, limit: float) -> float:
+    """One update of the PI (module docstring) for the speed error ``error`` [rad/s] and the torque
+    limit ``limit`` [N·m]: returns T* [N·m] and advances the integrator in the state record ``ss``."""
     u = sp.kp * error + ss.integral
     t_ref = u
     hold = False
-    if u > sp.limit:
-        t_ref = sp.limit
+    if u > limit:
+        t_ref = limit
         hold = error > 0.0
-    elif u < -sp.limit:
-        t_ref = -sp.limit
+    elif u < -limit:
+        t_ref = -limit
         hold = error < 0.0
     if not hold:
         i = ss.integral + sp.ki * (sp.divider * sp.ts) * error
-        ss.integral = min(max(i, -sp.limit), sp.limit)
+        ss.integral = min(max(i, -limit), limit)
     return t_ref
 
 
 @numba.njit(cache=True, inline="always")
-def speed_torque_ref(sp, ss, k: int, ref_periods, ref_values, omega_m: float) -> float:
-    """T* [N·m] of period ``k`` from the measured speed ``omega_m`` [rad/s]: zero before
-    ``sp.k_start`` (the integrator held), a PI update every ``sp.divider`` periods from it, held in
-    between. The reference is ``ref_values[i]`` [rad/s] from period ``ref_periods[i]`` on."""
+def speed_torque_ref(sp, ss, k: int, ref_periods, ref_values, omega_m: float, flux_ref: float) -> float:
+    """T* [N·m] of period ``k`` from the measured speed ``omega_m`` [rad/s] at the flux reference
+    ``flux_ref`` [Wb]: zero before ``sp.k_start`` (the integrator held), a PI update every
+    ``sp.divider`` periods from it, held in between. The reference is ``ref_values[i]`` [rad/s]
+    from period ``ref_periods[i]`` on."""
     if k < sp.k_start:
         return 0.0
     if (k - sp.k_start) % sp.divider == 0:
         while ss.i_ref + 1 < ref_periods.shape[0] and ref_periods[ss.i_ref + 1] <= k:
             ss.i_ref += 1
-        ss.torque_ref = pi_update(sp, ss, ref_values[ss.i_ref] - omega_m)
+        ss.torque_ref = pi_update(sp, ss, ref_values[ss.i_ref] - omega_m, torque_limit(sp, flux_ref))
     return ss.torque_ref

@@ -98,7 +98,8 @@ def operating_point_warnings(sc, plant, m, metrics: dict, flux_ref_mean: "float 
     psi = flux_reference(field_weakening(sc), sc.inverter.vdc, rpm_to_rad_s(op.speed_rpm))
     limit = 2.0 / math.pi * sc.inverter.vdc
     out = []
-    for torque in dict.fromkeys([op.torque_ref, *(float(s[1]) for s in op.torque_steps)]):
+    schedule = [] if sc.control.speed_control == "pi" else [op.torque_ref, *(float(s[1]) for s in op.torque_steps)]
+    for torque in dict.fromkeys(schedule):  # (a speed loop sets its own T*)
         try:
             u = _voltage_needed(plant, m, psi, torque, omega_e)
         except DtclabInputError:

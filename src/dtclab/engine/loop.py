@@ -273,7 +273,7 @@ def _references(k: int, t_ref: float, drive, smp, vdc: float) -> float:
     if fw.enabled:
         smp.flux_ref = flux_reference(fw, vdc, smp.omega_m)
     if sp.enabled:
-        t_ref = speed_torque_ref(sp, sstate[0], k, speed_periods, speed_values, smp.omega_m)
+        t_ref = speed_torque_ref(sp, sstate[0], k, speed_periods, speed_values, smp.omega_m, smp.flux_ref)
     return t_ref
 
 

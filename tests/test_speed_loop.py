@@ -1,0 +1,262 @@
+"""The speed loop and the load (issue #11, part 2): the discrete PI against the closed-form solution
+of the linear loop it makes with an ideal torque actuator, anti-windup, start-up and a load step on
+every preset, load models and load steps against solve_ivp, the references the metrics use."""
+
+from __future__ import annotations
+
+import math
+import tomllib
+
+import numba
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+import dtclab
+from dtclab.common.records import SPEED_STATE_DTYPE
+from dtclab.control.speed import SpeedParams, default_bandwidth, default_speed_gains, pullout_torque, speed_torque_ref
+from dtclab.model.inverter import state_voltage
+
+TS = 133e-6
+N = 10  # control periods per speed-loop period
+J = 0.03
+
+
+@numba.njit(cache=True)
+def _ideal_actuator(sp, sstate, ref_periods, ref_values, omega0, load, inertia, n_periods):
+    """The PI on an ideal torque actuator: T = T*_k held over period k, J dω/dt = T − T_L (B = 0),
+    integrated exactly (the torque is constant on a period). Returns the speed at every period
+    start and T* of every period."""
+    w = np.empty(n_periods + 1)
+    t_ref = np.empty(n_periods)
+    w[0] = omega0
+    for k in range(n_periods):
+        t_ref[k] = speed_torque_ref(sp, sstate[0], k, ref_periods, ref_values, w[k], 1.0)
+        w[k + 1] = w[k] + sp.ts / inertia * (t_ref[k] - load)
+    return w, t_ref
+
+
+def closed_form(kp, ki, t_sp, inertia, w_ref, load, z0, n):
+    """Speed error ω_n − ω* of the linear discrete loop after n updates, in closed form.
+
+    With the actuator holding T*_n = K_p e_n + I_n over T_sp: ω_{n+1} = ω_n + (T_sp/J)(T*_n − T_L),
+    I_{n+1} = I_n + K_i T_sp e_n, e_n = ω* − ω_n. The deviation z = (ω − ω*, I − T_L) obeys
+    z_{n+1} = A z_n, A = [[1 − a K_p, a], [−K_i T_sp, 1]], a = T_sp/J; by Cayley–Hamilton
+    A^n = c1 A + c0 I with, for the roots λ1 ≠ λ2 of λ² − tr A λ + det A,
+    c1 = (λ1^n − λ2^n)/(λ1 − λ2), c0 = −λ1 λ2 (λ1^(n−1) − λ2^(n−1))/(λ1 − λ2),
+    and for a double root λ: c1 = n λ^(n−1), c0 = −(n − 1) λ^n.
+    """
+    a = t_sp / inertia
+    A = np.array([[1 - a * kp, a], [-ki * t_sp, 1.0]])
+    tr, det = A[0, 0] + A[1, 1], A[0, 0] * A[1, 1] - A[0, 1] * A[1, 0]
+    disc = complex(tr * tr - 4 * det)
+    l1, l2 = (tr + disc**0.5) / 2, (tr - disc**0.5) / 2
+    out = []
+    for m in range(n):
+        if abs(l1 - l2) < 1e-7:
+            lam = (l1 + l2) / 2
+            c1, c0 = m * lam ** (m - 1) if m else 0.0, -(m - 1) * lam**m
+        else:
+            c1 = (l1**m - l2**m) / (l1 - l2)
+            c0 = -l1 * l2 * (l1 ** (m - 1) - l2 ** (m - 1)) / (l1 - l2) if m else 1.0
+        out.append(((c1 * A + c0 * np.eye(2)) @ z0)[0].real)
+    return np.array(out)
+
+
+def _run_ideal(kp, ki, limit, w_ref, load, n_updates, w0=0.0, integral0=0.0):
+    sp = SpeedParams(1, kp, ki, limit, N, TS, 0)
+    ss = np.zeros(1, SPEED_STATE_DTYPE)
+    ss[0]["integral"] = integral0
+    w, t_ref = _ideal_actuator(sp, ss, np.array([0], dtype=np.int64), np.array([w_ref]), w0, load, J, n_updates * N)
+    return w[::N][:n_updates], t_ref
+
+
+@pytest.mark.parametrize("gains", ["default", "underdamped"])
+def test_pi_on_an_ideal_torque_source_is_the_closed_form(gains):
+    t_sp = N * TS
+    if gains == "default":  # the design of control/speed.py: a double pole at 1 − ω_c T_sp / 2
+        kp, ki = default_speed_gains(J, default_bandwidth(TS, N))
+    else:
+        kp, ki = 1.5, 400.0  # complex poles
+    w_ref, load = 50.0, 5.0
+    w, t_ref = _run_ideal(kp, ki, 1e9, w_ref, load, 300)
+    ref = closed_form(kp, ki, t_sp, J, w_ref, load, np.array([0.0 - w_ref, 0.0 - load]), 300) + w_ref
+    assert np.max(np.abs(w - ref)) < 5e-14 * w_ref  # measured 3e-15, 4.5e-15
+    assert abs(w[-1] - w_ref) < 1e-3 * w_ref  # it settles (the closed form decays)
+    assert np.all(t_ref.reshape(-1, N) == t_ref[::N, None])  # T* held between updates
+
+
+def test_default_gains_give_a_double_pole():
+    """K_p = J ω_c, K_i = J ω_c²/4: the discrete loop's characteristic polynomial is (λ − (1 − ω_c T_sp/2))²."""
+    t_sp = N * TS
+    wc = default_bandwidth(TS, N)
+    assert wc == pytest.approx(0.1 / t_sp, rel=1e-15)
+    kp, ki = default_speed_gains(J, wc)
+    a = t_sp / J
+    poles = np.roots([1.0, -(2 - a * kp), 1 - a * kp + a * ki * t_sp])
+    assert np.allclose(poles, 1 - wc * t_sp / 2, rtol=0, atol=1e-7)  # a double root: √eps-sensitive
+
+
+def test_anti_windup_holds_the_integrator_while_saturated():
+    """A step the torque limit cuts: the shaft accelerates at (T_lim − T_L)/J exactly, the integrator
+    stays where it was, and from the first unsaturated update on the loop is the closed form from
+    that state — no wind-up to unwind."""
+    kp, ki = default_speed_gains(J, default_bandwidth(TS, N))
+    limit, w_ref, load, i0 = 35.0, 100.0, 5.0, 2.0
+    w, t_ref = _run_ideal(kp, ki, limit, w_ref, load, 400, integral0=i0)
+    assert np.max(np.abs(t_ref)) <= limit
+    upd = t_ref[::N]
+    n_exit = int(np.argmax(upd < limit))
+    assert n_exit > 10 and np.all(upd[:n_exit] == limit)
+    k = np.arange(n_exit * N + 1)
+    ramp = k * TS * (limit - load) / J
+    assert np.allclose(_run_ideal(kp, ki, limit, w_ref, load, n_exit + 1, integral0=i0)[0][: n_exit + 1],
+                       ramp[::N], rtol=1e-12, atol=1e-12)
+    rest = closed_form(kp, ki, N * TS, J, w_ref, load, np.array([w[n_exit] - w_ref, i0 - load]), 400 - n_exit) + w_ref
+    assert np.max(np.abs(w[n_exit:] - rest)) < 5e-14 * w_ref  # measured 2e-15
+
+
+def _start(preset, kind, **kw):
+    p = dtclab.machine_preset(preset)
+    vdc = 540.0 if preset == "kaboli2008" else 311.0
+    psi = 0.65 if preset == "kaboli2008" else 0.5717
+    limit = min(p.T_nom, 0.8 * pullout_torque(p, psi))
+    doc = {"machine.preset": preset, "inverter.vdc": vdc, "control.flux_ref": psi, "control.kind": kind,
+           "operation.speed_rpm": 0.0, "operation.initial": "zero", "control.estimator_init": "zero",
+           "operation.magnetize": 0.1, "control.speed_control": "pi", "operation.speed_ref_rpm": 1000.0,
+           "operation.load_steps": [[0.5, 0.5 * limit]], "operation.duration": 0.9, "operation.settle": 0.8,
+           "output.dt": 0.0, **kw}
+    return dtclab.simulate(dtclab.load_scenario(None, doc)), limit
+
+
+@pytest.mark.parametrize("preset,kind", [("kaboli2008", "shyu"), ("kaboli2008", "conventional"),
+                                         ("shyu2010-0.37kW", "shyu"), ("shyu2010-0.37kW", "svm"),
+                                         ("shyu2010-4kW", "shyu"), ("shyu2010-4kW", "mptc")])
+def test_start_up_speed_step_and_load_step_on_every_preset(preset, kind):
+    """From standstill: magnetise (T* = 0, the integrator held), accelerate to 1000 rpm at the
+    torque limit, take a load step of half the limit at 0.5 s: the speed over the last 50 ms is
+    within 1 % of the reference (the issue's criterion), T* never beyond the limit (measured: within
+    0.0003–0.1 % for shyu, svm, mptc; conventional DTC at a one-period delay cycles within ±0.27 %
+    on the 5.5 kW machine)."""
+    res, limit = _start(preset, kind)
+    lg = res.log
+    pp = res.plant.pp
+    assert np.max(np.abs(lg["torque_ref"])) <= limit * (1 + 1e-15)
+    assert np.all(lg["torque_ref"][lg["t_apply"] < 0.1] == 0.0)  # magnetising: no torque asked
+    seg = res.segments
+    late = seg["t"] >= 0.85
+    rpm = seg["omega_e"][late] / pp * 30 / math.pi
+    assert np.all(np.abs(rpm - 1000.0) <= 10.0), (rpm.min(), rpm.max())
+    assert abs(res.final_speed * 30 / math.pi - 1000.0) <= 10.0
+    assert np.max(lg["torque_ref"]) == pytest.approx(limit, rel=1e-12)  # the acceleration used the limit
+    assert res.metrics["speed_rms_error"] is not None
+
+
+def test_the_integrator_is_held_while_magnetising():
+    """A 10 rpm reference from standstill: during the 0.1 s of magnetisation the shaft does not move
+    (the torque is exactly zero) and T* = 0; the first update afterwards is K_p·ω* alone — an
+    integrator running through the phase would have added K_i·0.1 s·ω* = 4.4 N·m."""
+    res, _ = _start("kaboli2008", "shyu", **{"operation.speed_ref_rpm": 10.0, "operation.load_steps": []})
+    sc = res.scenario
+    kp, _ = default_speed_gains(sc.controller_machine().J, default_bandwidth(sc.control.ts, sc.control.speed_divider))
+    k0 = int(math.ceil(0.1 / sc.control.ts - 1e-6))
+    assert np.all(res.log["torque_ref"][:k0] == 0.0)
+    assert res.log["torque_ref"][k0] == pytest.approx(kp * 10.0 * math.pi / 30.0, rel=1e-12)
+
+
+def test_metrics_compare_with_the_torque_reference_the_controller_was_given():
+    res, _ = _start("kaboli2008", "shyu", **{"operation.settle": 0.4, "operation.duration": 0.6})
+    sc = res.scenario
+    ts, (t_a, t_b) = sc.control.ts, (sc.operation.settle, sc.operation.duration)
+    k = np.arange(res.log.size)
+    overlap = np.clip(np.minimum((k + 1) * ts, t_b) - np.maximum(k * ts, t_a), 0.0, None)
+    mean_ref = float(np.sum(res.log["torque_ref"] * overlap) / (t_b - t_a))
+    m = res.metrics
+    assert m["torque_mean"] - m["torque_bias"] == pytest.approx(mean_ref, rel=1e-9)
+    times, values = res.torque_reference
+    assert len(times) > 10 and set(values) <= set(res.log["torque_ref"])
+
+
+def test_speed_rms_error_against_a_sampled_integral():
+    res, _ = _start("kaboli2008", "svm", **{"operation.speed_ref_steps": [[0.62, 900.0]], "operation.settle": 0.45,
+                                             "operation.duration": 0.75})
+    seg = res.segments
+    t = np.linspace(0.45, 0.75, 600001)[:-1] + 0.25e-6
+    i = np.searchsorted(seg["t"], t, side="right") - 1
+    n = seg["omega_e"][i] / res.plant.pp * 30 / math.pi
+    ref = np.where(t < 0.62, 1000.0, 900.0)
+    brute = math.sqrt(np.mean((n - ref) ** 2))
+    assert res.metrics["speed_rms_error"] == pytest.approx(brute, rel=5e-8)  # measured 3.5e-9
+    assert res.metrics["speed_rms_error"] > 5.0  # the step shows
+
+
+@pytest.mark.parametrize("model", ["constant", "linear", "quadratic"])
+def test_load_steps_and_models_against_solve_ivp(model):
+    """Load steps at times that are no period boundary act there (a segment edge at each), and the
+    speed with T_L = L·(1, ω/ω_L, ω|ω|/ω_L²) follows a tight solve_ivp of the 5-state model over the
+    recorded segments: measured 1.7–1.9e-6 relative after 0.04 s, the second-order shaft
+    integration's own error (1.3–1.4e-6 without the steps); a step rounded to the next period
+    start would be off by ~3e-4."""
+    steps = [[0.0123 + 0.37 * TS, 12.0], [0.0301 + 0.61 * TS, -4.0]]
+    sc = dtclab.load_scenario(None, {"operation.mechanics": True, "operation.speed_rpm": 600.0,
+                                     "operation.load_torque": 3.0, "operation.load_steps": steps,
+                                     "operation.load_model": model, "operation.load_speed_rpm": 500.0,
+                                     "operation.duration": 0.04, "operation.settle": 0.03, "output.dt": 0.0,
+                                     "control.kind": "shyu"})
+    res = dtclab.simulate(sc)
+    seg = res.segments
+    for t_step, _ in steps:
+        assert np.any(seg["t"] == t_step)
+    p = res.plant
+    m = p.model()
+    w_l = 500.0 * math.pi / 30
+
+    def load(setting, w):
+        return {"constant": setting, "linear": setting * w / w_l, "quadratic": setting * w * abs(w) / w_l**2}[model]
+
+    def f(_t, y, u, setting):
+        ps, pr, w = complex(y[0], y[1]), complex(y[2], y[3]), y[4]
+        i_s = m.cs_s * ps + m.cs_r * pr
+        i_r = m.cr_s * ps + m.cr_r * pr
+        dps = u - p.Rs * i_s
+        dpr = -p.Rr * i_r + 1j * p.pp * w * pr
+        dw = (m.kt * (ps * np.conj(pr)).imag - load(setting, w) - p.B * w) / p.J
+        return [dps.real, dps.imag, dpr.real, dpr.imag, dw]
+
+    y = [seg["psi_s"][0].real, seg["psi_s"][0].imag, seg["psi_r"][0].real, seg["psi_r"][0].imag, 600.0 * math.pi / 30]
+    for r in seg:
+        u = state_voltage(int(r["state"]), float(r["vdc"]))
+        mid = float(r["t"]) + 0.5 * float(r["dt"])  # the setting in force on the segment
+        setting = 3.0 if mid < steps[0][0] else (12.0 if mid < steps[1][0] else -4.0)
+        y = solve_ivp(f, (0.0, float(r["dt"])), y, args=(u, setting), method="DOP853", rtol=1e-11,
+                      atol=1e-12).y[:, -1]
+    assert abs(y[4] - res.final_speed) < 1e-5 * abs(y[4])
+    assert abs(res.final_speed - 600.0 * math.pi / 30) > 1.0  # the load did move the shaft
+
+
+def test_one_line_errors_for_the_speed_loop_keys():
+    bad = [({"operation.speed_ref_rpm": 100.0}, "operation.speed_ref_rpm"),
+           ({"operation.speed_ref_steps": [[0.1, 10.0]]}, "operation.speed_ref_steps"),
+           ({"control.speed_control": "pi", "operation.torque_steps": [[0.1, 5.0]]}, "operation.torque_steps"),
+           ({"operation.load_steps": [[0.1, 5.0]]}, "operation.load_steps"),
+           ({"operation.mechanics": True, "operation.load_steps": [[0.1, 5.0], [0.05, 1.0]]}, "operation.load_steps"),
+           ({"operation.mechanics": True, "operation.load_steps": [[0.1]]}, "operation.load_steps[0]"),
+           ({"control.speed_control": "pi", "operation.speed_ref_steps": [[0.5, 2e5]]}, "operation.speed_ref_steps[0]"),
+           ({"operation.mechanics": True, "operation.load_model": "quadratic", "operation.speed_rpm": 0.0,
+             "operation.initial": "zero"}, "operation.load_speed_rpm"),
+           ({"control.speed_divider": 0}, "control.speed_divider"),
+           ({"control.torque_limit": -1.0}, "control.torque_limit"),
+           ({"control.speed_control": "PI"}, "control.speed_control"),
+           ({"control.field_weakening_margin": 0.0}, "control.field_weakening_margin")]
+    for doc, key in bad:
+        with pytest.raises(dtclab.DtclabInputError) as err:
+            dtclab.load_scenario(None, doc)
+        assert err.value.key == key, (doc, err.value.key)
+        assert "\n" not in str(err.value)
+
+
+def test_a_speed_loop_implies_mechanics_and_resolves_its_reference():
+    sc = dtclab.load_scenario(None, {"control.speed_control": "pi", "operation.speed_rpm": 700.0}).resolved()
+    assert sc.operation.mechanics is True and sc.operation.speed_ref_rpm == 700.0
+    again = dtclab.load_scenario(tomllib.loads(sc.to_toml()))
+    assert again == sc
