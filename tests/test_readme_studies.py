@@ -7,13 +7,12 @@ from pathlib import Path
 
 import pytest
 
-from dtclab.studies import STUDIES
-from dtclab.studies.readme import begin_marker, end_marker, extract, render, splice
+from dtclab.studies.readme import SECTIONS, begin_marker, end_marker, extract, render, splice
 
 README = Path(__file__).resolve().parent.parent / "README.md"
 
 
-@pytest.mark.parametrize("name", list(STUDIES))
+@pytest.mark.parametrize("name", list(SECTIONS))
 def test_the_readme_section_is_what_a_fresh_run_renders(reproduced, name):
     out, _ = reproduced
     fresh = render(out)[name]

@@ -104,3 +104,53 @@ def test_shyu_gain_verdict(shyu, ks, order, size):
     g = shyu2010.gain_verdict(shyu, ks, 0.9, 1.0)
     assert g["shyu_vs_kang_sul"] == order and g["size"]["status"] == size
     assert g["size"]["measured"] == pytest.approx(1 - shyu / ks) and g["size"]["paper"] == pytest.approx(0.1)
+
+
+def test_gap_outcome_every_branch():
+    from dtclab.studies.verdicts import REACHES_BOTH, gap_outcome
+
+    assert gap_outcome(True, True) == REACHES_BOTH == "reaches the level and the ratio"
+    assert gap_outcome(True, False) == "reaches the level, not the ratio"
+    assert gap_outcome(False, True) == "reaches the ratio, not the level"
+    assert gap_outcome(False, False) == "reaches neither"
+
+
+def _design(level, ratio_points):
+    from dtclab.studies.experiments import GapDesign
+
+    return GapDesign(study="t", controllers=("a", "b"), names={"a": "A", "b": "B"}, metric="m", quantity="x",
+                     unit="N·m", cases={}, experiment={}, level=level, ratio_points=ratio_points, effects=(), grid={},
+                     combinations={})
+
+
+@pytest.mark.parametrize("values, outcome, score", [
+    ({"a": 0.0342, "b": 0.0308}, "reaches the level and the ratio", 0.0),  # the experiment itself
+    ({"a": 0.0370, "b": 0.0333}, "reaches the level and the ratio", (0.0370 / 0.0342 - 1) / 0.1),  # both +8 %
+    ({"a": 0.0360, "b": 0.0333}, "reaches the level, not the ratio",  # +5 %, +8 %; improvement 7.5 % vs 9.9 %
+     100 * abs((1 - 0.0333 / 0.0360) - (1 - 0.0308 / 0.0342)) / 2),
+    ({"a": 0.0171, "b": 0.0154}, "reaches the ratio, not the level", 0.5 / 0.1),  # half the level, the same ratio
+    ({"a": 0.0171, "b": 0.0171}, "reaches neither", 0.5 / 0.1),
+])
+def test_experiment_gap_judge_relative_level(values, outcome, score):
+    from dtclab.studies.experiments import judge
+
+    j = judge(_design(("relative", 0.10), 2.0), values, {"a": 0.0342, "b": 0.0308})
+    assert j["outcome"] == outcome
+    assert j["score"] == pytest.approx(score, rel=1e-9, abs=1e-12)
+    assert (j["score"] <= 1.0) == (outcome == "reaches the level and the ratio")
+
+
+def test_experiment_gap_judge_points_level():
+    from dtclab.studies.experiments import judge
+
+    d = _design(("points", 2.0), 5.0)
+    exp = {"a": 0.34, "b": 0.16}  # improvement 52.9 %
+    j = judge(d, {"a": 0.815, "b": 0.305}, exp)  # δ far off, improvement 62.6 % (9.7 points)
+    assert j["outcome"] == "reaches neither"
+    assert j["score"] == pytest.approx(100 * (0.815 - 0.34) / 2.0, rel=1e-12)
+    j = judge(d, {"a": 0.355, "b": 0.175}, exp)  # 1.5 points each; improvement 50.7 % (2.2 points)
+    assert j["outcome"] == "reaches the level and the ratio" and j["score"] == pytest.approx(0.75, rel=1e-9)
+    j = judge(d, {"a": 0.365, "b": 0.175}, exp)  # conventional 2.5 points off; improvement 52.1 %
+    assert j["outcome"] == "reaches the ratio, not the level"
+    assert j["level"][0]["status"] == MISSED and j["level"][1]["status"] == MATCHED
+    assert j["score"] == pytest.approx(1.25, rel=1e-9)

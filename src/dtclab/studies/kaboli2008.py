@@ -16,7 +16,10 @@ import numpy as np
 
 from .common import Batch, StudyProgress, markdown_table, pct, run_study
 from .verdicts import MATCHED, bias_note, closer, ordering, percent, reproduction, rules_sentence, within_points
+from . import experiments
 from .kaboli2008_figures import fig7, fig8
+from .kaboli2008_gap import ADC_SPAN
+from .kaboli2008_gap import DESIGN as GAP
 
 NAME = "kaboli2008"
 SPEEDS = (100.0, 1300.0)
@@ -102,6 +105,7 @@ def plan_batch() -> Batch:
         for kind in CONTROLLERS:  # short dense runs for the figures
             b.add(_label(kind, speed, fig=1), control__kind=kind, operation__speed_rpm=speed,
                   operation__duration=0.15, operation__settle=0.1, output__dt=1e-6, output__start=0.14)
+    experiments.plan(GAP, b)
     return b
 
 
@@ -202,7 +206,8 @@ def _summary(b: Batch) -> dict:
     steps = {f"{kind}@{speed:g}": _step_changes(b[_label(kind, speed)], 0.1, 0.5)
              for speed in SPEEDS for kind in CONTROLLERS}
     summary = {"cases": cases, "variants": variants, "sensitivity": sensitivity, "robustness": robustness,
-               "torque_steps": steps, "assumptions": ASSUMPTIONS, "verdict_rules": VERDICT_RULES}
+               "torque_steps": steps, "assumptions": ASSUMPTIONS, "verdict_rules": VERDICT_RULES,
+               "experiments": experiments.summarize(GAP, b)}
     summary["claims"] = _claims(summary)
     return summary
 
@@ -404,9 +409,27 @@ def table_markdown(summary: dict) -> str:
             rrows.append([f"{speed:g} rpm", case, pct(vals["extrapolation"]), pct(vals["model"])])
     lines.append(markdown_table(["speed", "controller's model", "δ two-sample extrapolation (eq. 13)",
                                  "δ model-based predictor"], rrows))
-    lines += ["", "Figures: `fig7.png` (measured-and-held, predicted and true i_sd and torque), `fig8.png` "
+    lines += ["", "## Towards the experiments", ""] + experiments.section_lines(summary["experiments"], GAP_INTRO)
+    lines += ["", "Figures: `fig_experiments.png` (the non-idealities one at a time and the grid of their "
+              "combinations), `fig7.png` (measured-and-held, predicted and true i_sd and torque), `fig8.png` "
               "(torque, reference and comparator output, both controllers, both speeds).", ""]
     return "\n".join(lines)
+
+
+GAP_INTRO = (
+    "How a real drive's non-idealities move the simulated δ at 100 and 1300 rpm (T* = 10 N·m, Ts = 133 µs, "
+    "one-period delay) towards the paper's experiment (§6), one at a time and in every combination of a grid. "
+    "Stated ranges (the paper's hardware: an IGBT inverter with 600 V / 30 A switches, a 40 MHz DSP's built-in "
+    f"A/D converter): dead time 0–4 µs, threshold voltage 0–1.5 V, ADC 10–12 bit over ±{ADC_SPAN / 2:g} A, current "
+    "noise 0–0.2 A rms per phase sample, the conventional controller without its computation delay, the estimator "
+    "started from zero; the speed loop (the case's speed against a fan load of 10 N·m) and a start from "
+    "standstill. Grid runs: 0.1–0.3 s; the others as the study (a start from standstill: 0.35–0.6 s).")
+
+
+def readme_gap_section(summary: dict) -> str:
+    """The README's experiment-gap block of this study (in "A real drive"), from ``results.json``."""
+    lines = ["#### Kaboli et al. 2008: the 5.5 kW experiment", ""] + experiments.section_lines(summary["experiments"], GAP_INTRO)
+    return "\n".join(lines) + "\n"
 
 
 def readme_section(summary: dict) -> str:
@@ -429,6 +452,8 @@ def readme_section(summary: dict) -> str:
 def _figures(b: Batch, stage: Path) -> None:
     fig7(b[_label("predictive", 1300.0, fig=1)], stage / "fig7.png")
     fig8({(k, s): b[_label(k, s, fig=1)] for k in CONTROLLERS for s in SPEEDS}, stage / "fig8.png")
+    experiments.figure(experiments.summarize(GAP, b), stage / "fig_experiments.png",
+                       "Kaboli 2008, 5.5 kW: the simulated δ against the experiment (§6)")
 
 
 def run(out: "str | Path", progress: Optional[StudyProgress] = None) -> dict:

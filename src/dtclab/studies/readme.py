@@ -1,7 +1,9 @@
 """The README's study sections, generated from the studies' ``results.json``.
 
-Each study module has ``readme_section(summary)``; the README holds its output between two marker
-lines. Regenerate after a change of physics (this runs both studies, a few seconds each)::
+Each study module has ``readme_section(summary)`` (its own section) and ``readme_gap_section(summary)``
+(its experiment-gap block in "A real drive", :mod:`dtclab.studies.experiments`); the README holds each
+output between two marker lines (:data:`SECTIONS`). Regenerate after a change of physics (this runs
+both studies, a few seconds each)::
 
     python -m dtclab.studies.readme README.md
 
@@ -21,6 +23,9 @@ from . import STUDIES
 
 #: The figure of each study shown in the README, copied to ``docs/img/<study>-<figure>``.
 README_FIGURES = {"kaboli2008": "fig8.png", "shyu2010": "fig9.png"}
+#: Generated README sections: marker name -> (study, function of the study's summary).
+SECTIONS = {name: (name, fn) for name in STUDIES for fn in ("readme_section",)}
+SECTIONS.update({f"{name}-experiments": (name, "readme_gap_section") for name in STUDIES})
 COMMAND = "python -m dtclab.studies.readme README.md"
 
 
@@ -49,9 +54,9 @@ def splice(text: str, name: str, section: str) -> str:
 
 
 def render(out: Path) -> dict[str, str]:
-    """Each study's README section from ``out/<study>/results.json``."""
-    return {name: mod.readme_section(json.loads((out / name / "results.json").read_text(encoding="utf-8")))
-            for name, mod in STUDIES.items()}
+    """Every generated README section (:data:`SECTIONS`) from ``out/<study>/results.json``."""
+    summaries = {name: json.loads((out / name / "results.json").read_text(encoding="utf-8")) for name in STUDIES}
+    return {key: getattr(STUDIES[study], fn)(summaries[study]) for key, (study, fn) in SECTIONS.items()}
 
 
 def update(readme: Path) -> None:

@@ -19,7 +19,10 @@ from ..engine.result import Result
 from .common import Batch, StudyProgress, markdown_table, pct, run_study
 from .verdicts import (bias_note, closer, ordering, percent, reproduction, rules_sentence, within_points,
                        within_relative)
+from . import experiments
 from .shyu2010_figures import fig5, fig_transient, fig_torque_error
+from .shyu2010_gap import ADC_SPAN
+from .shyu2010_gap import DESIGN as GAP
 
 NAME = "shyu2010"
 CONTROLLERS = ("kang_sul", "shyu")
@@ -126,6 +129,7 @@ def plan_batch() -> Batch:
               **_machine("0.37kW", sensing__current_quantum=10.0 / 1024))
         b.add(_label(kind, "0.37kW", negative=1), control__kind=kind,
               **_machine("0.37kW", operation__torque_ref=-0.4))
+    experiments.plan(GAP, b)
     return b
 
 
@@ -281,7 +285,7 @@ def _summary(b: Batch) -> dict:
                                                                         MACHINES[machine][1])}
                   for machine in MACHINES for kind in CONTROLLERS]
     summary = {"cases": cases, "variants": variants, "speeds": speeds, "theory": theory, "transients": transients,
-               "assumptions": ASSUMPTIONS, "verdict_rules": VERDICT_RULES}
+               "assumptions": ASSUMPTIONS, "verdict_rules": VERDICT_RULES, "experiments": experiments.summarize(GAP, b)}
     summary["claims"] = _claims(summary)
     return summary
 
@@ -494,9 +498,28 @@ def table_markdown(s: dict) -> str:
     v_rows = [[v["variant"], v["machine"], _NAMES[v["controller"]], _fmt(v["torque_rms_error"]), _fmt(v["torque_bias"]),
                _fmt(v["eq22_rms"])] for v in s["variants"]]
     lines.append(markdown_table(["variant", "machine", "controller", "rms ripple", "bias", "eq. (22)"], v_rows))
+    lines += ["", "## Towards the experiments (0.37 kW)", ""] + experiments.section_lines(s["experiments"], GAP_INTRO)
     lines += ["", "Figures: `fig5.png` (0.37 kW torque responses), `fig9.png` (4 kW torque and torque error), "
-              "`fig10.png` (the same with the plant's Rs, Rr × 2), `fig_transient.png` (reference steps).", ""]
+              "`fig10.png` (the same with the plant's Rs, Rr × 2), `fig_transient.png` (reference steps), "
+              "`fig_experiments.png` (the non-idealities one at a time and the grid of their combinations).", ""]
     return "\n".join(lines)
+
+
+GAP_INTRO = (
+    "How a real drive's non-idealities move the simulated rms ripple of the 0.37 kW case (500 rpm, 0.4 N·m, "
+    "t_sp = 300 µs) towards the paper's experiment (Fig. 6), one at a time and in every combination of a grid. "
+    "Stated ranges (the paper's hardware: a MOSFET inverter with optocoupler drives, Hall-effect current "
+    f"transducers, a TMS320F240 with on-chip 10-bit ADCs): dead time 0–4 µs, threshold voltage 0–1.5 V, ADC "
+    f"10–12 bit over ±{ADC_SPAN / 2:g} A, current noise 0–20 mA rms per phase sample, on-resistance 0.3 Ω, a "
+    "one-period computation delay (with and without the model's compensation), the estimator started from zero; "
+    "the speed loop (500 rpm against a fan load of 0.4 N·m) and a start from standstill. Grid runs: 0.2–0.4 s, no "
+    "delay; the others as the study (a start from standstill: 0.3–0.6 s).")
+
+
+def readme_gap_section(s: dict) -> str:
+    """The README's experiment-gap block of this study (in "A real drive"), from ``results.json``."""
+    lines = ["#### Shyu et al. 2010: the 0.37 kW experiment", ""] + experiments.section_lines(s["experiments"], GAP_INTRO)
+    return "\n".join(lines) + "\n"
 
 
 def readme_section(s: dict) -> str:
@@ -523,6 +546,8 @@ def _figures(b: Batch, stage: Path) -> None:
                      "4 kW, 20 N·m, plant Rs, Rr × 2 (Fig. 10)")
     fig_transient({(k, m): b[_label(k, m, step=1)] for k in CONTROLLERS for m in MACHINES},
                   stage / "fig_transient.png")
+    experiments.figure(experiments.summarize(GAP, b), stage / "fig_experiments.png",
+                       "Shyu 2010, 0.37 kW: the simulated rms ripple against the experiment (Fig. 6)")
 
 
 def run(out: "str | Path", progress: Optional[StudyProgress] = None) -> dict:

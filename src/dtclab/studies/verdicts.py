@@ -104,3 +104,19 @@ def ordering(a: float, b: float, rtol: float) -> str:
 def closer(a: float, b: float, target: float) -> bool:
     """Whether ``a`` is nearer to ``target`` than ``b`` is."""
     return abs(a - target) < abs(b - target)
+
+
+REACHES_BOTH = "reaches the level and the ratio"
+
+
+def gap_outcome(level: bool, ratio: bool) -> str:
+    """The verdict of a simulated drive against a paper's experiments (:mod:`dtclab.studies.experiments`):
+    whether it reaches the experimental level (every controller's value within its tolerance) and
+    the experimental ratio between the two methods (the improvement within its tolerance)."""
+    if level and ratio:
+        return REACHES_BOTH
+    if level:
+        return "reaches the level, not the ratio"
+    if ratio:
+        return "reaches the ratio, not the level"
+    return "reaches neither"

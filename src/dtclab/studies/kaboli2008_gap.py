@@ -1,0 +1,87 @@
+"""Kaboli et al. 2008 against its experiments (§6: δ conventional 35 % / 34 %, predictive 22 % / 16 % at
+100 / 1300 rpm): the settings of a real drive's non-idealities, with their stated ranges
+(:mod:`dtclab.studies.experiments`).
+
+The paper's hardware (§6, Table 3): an IGBT inverter (600 V, 30 A switches), a DSP at 40 MHz whose
+built-in A/D converter samples i_a, i_b and Vdc, Ts = 133 µs. Stated ranges: dead time 0–4 µs (IGBT
+modules of that rating: 2–4 µs); a threshold voltage 0.7–1.5 V (IGBT V_CE0 and diode drop ~1 V);
+the current ADC 10–12 bit over ±25 A (rated current ~11 A rms, 15.6 A peak; T* = 10 N·m draws
+7 A rms at 1300 rpm); sensor noise 0.05–0.2 A rms on each phase sample; the conventional
+controller without its computation delay (the predictive one needs it); the estimator from zero.
+"""
+
+from __future__ import annotations
+
+from .experiments import GapDesign, Setting
+
+CONTROLLERS = ("conventional", "predictive")
+NAMES = {"conventional": "conventional", "predictive": "predictive"}
+#: The current sensor's range [A]: ±25 A, so a b-bit ADC resolves 50 A / 2^b.
+ADC_SPAN = 50.0
+
+
+def _dead(us: float, comp: bool = False) -> Setting:
+    over = {"inverter__dead_time": us * 1e-6}
+    if comp:
+        over["control__deadtime_compensation"] = True
+    return Setting("dead time", f"{us:g} µs" + (", compensated" if comp else ""), over)
+
+
+def _vth(v: float) -> Setting:
+    return Setting("threshold voltage", f"{v:g} V", {"inverter__threshold_voltage": v})
+
+
+def _adc(bits: int) -> Setting:
+    return Setting("ADC", f"{bits} bit", {"sensing__current_quantum": ADC_SPAN / 2**bits})
+
+
+def _noise(a: float) -> Setting:
+    return Setting("current noise", f"{a:g} A", {"sensing__current_noise": a})
+
+
+#: The speed loop holding the case's speed against a fan load of 10 N·m there (T* from the loop),
+#: from the steady state; the reference of :func:`_standstill`.
+LOAD = {"control__speed_control": "pi", "operation__load_model": "quadratic", "operation__load_torque": 10.0}
+SPEED_LOOP = Setting("speed loop", "at the speed, fan load 10 N·m", LOAD)
+
+
+def _standstill(speeds) -> Setting:
+    """The same from standstill: 0.1 s of pre-magnetisation with the estimator from zero, the speed
+    loop up to each case's speed; window 0.35–0.6 s."""
+    return Setting("estimator start", "from standstill: magnetised, speed loop",
+                   {**LOAD, "operation__speed_rpm": 0.0, "operation__initial": "zero", "control__estimator_init": "zero",
+                    "operation__magnetize": 0.1, "operation__duration": 0.6, "operation__settle": 0.35},
+                   per_case={f"{s:g} rpm": {"operation__speed_ref_rpm": s} for s in speeds})
+
+
+NO_DELAY = Setting("computation delay", "none for the conventional controller", {},
+                   only={"conventional": {"control__delay": 0}})
+ESTIMATOR_ZERO = Setting("estimator start", "from zero, machine running", {"control__estimator_init": "zero"})
+#: The paper's hardware as stated, with plausible values for what it does not state.
+HARDWARE = (_dead(3), _vth(1.0), _adc(10), _noise(0.1))
+
+
+def design(speeds=(100.0, 1300.0)) -> GapDesign:
+    """The gap design of the study at its two speeds (the start from standstill goes to each speed)."""
+    cases = {f"{s:g} rpm": {"operation__speed_rpm": s} for s in speeds}
+    experiment = {"100 rpm": {"conventional": 0.35, "predictive": 0.22},
+                  "1300 rpm": {"conventional": 0.34, "predictive": 0.16}}
+    return GapDesign(
+        study="kaboli2008", controllers=CONTROLLERS, names=NAMES, metric="ripple_factor", quantity="δ", unit="%",
+        cases=cases, experiment=experiment, level=("points", 2.0), ratio_points=5.0,
+        effects=(_dead(1), _dead(2), _dead(3), _dead(4), _dead(3, True), _vth(0.7), _vth(1.5), _adc(12), _adc(11),
+                 _adc(10), _noise(0.05), _noise(0.1), _noise(0.2), NO_DELAY, SPEED_LOOP, ESTIMATOR_ZERO,
+                 _standstill(speeds)),
+        grid={"dead time": (Setting("dead time", "none", {}), _dead(2), _dead(4)),
+              "threshold voltage": (Setting("threshold voltage", "none", {}), _vth(0.7), _vth(1.5)),
+              "ADC": (Setting("ADC", "ideal", {}), _adc(12), _adc(10)),
+              "current noise": (Setting("current noise", "none", {}), _noise(0.1), _noise(0.2))},
+        combinations={"the paper's hardware (IGBTs, DSP A/D)": HARDWARE,
+                      "the same, dead time compensated": (_dead(3, True),) + HARDWARE[1:],
+                      "the same, in the speed loop": HARDWARE + (SPEED_LOOP,),
+                      "the same, from standstill": HARDWARE + (_standstill(speeds),)},
+        grid_keys={"operation__duration": 0.3},
+    )
+
+
+DESIGN = design()
