@@ -140,3 +140,35 @@ def test_each_paper_number_has_its_published_status(reproduced):
     assert [(p["vdc"], p["torque_band"], p["outcome"]) for p in reach] == [
         (400.0, 0.5, "value matched, mean torque off"), (400.0, 1.0, "value matched, mean torque off")]
     assert cl["experiment_matched"] == []
+
+
+def test_the_experiment_gap_is_computed_from_its_runs(reproduced):
+    """Towards the experiments (§6): the baseline is the main table's run; a grid point simulated
+    again from the keys its settings name gives the stored value; no run brings either controller to
+    the experimental δ at either speed (pinned: a change of physics that moves it fails here)."""
+    import dtclab
+    from dtclab.studies.kaboli2008 import BASE
+
+    out, summaries = reproduced
+    s = summaries["kaboli2008"]
+    cases = {(r["controller"], r["speed_rpm"]): r for r in s["cases"]}
+    for speed in (100.0, 1300.0):
+        g = s["experiments"]["cases"][f"{speed:g} rpm"]
+        assert g["baseline"]["values"] == {k: cases[(k, speed)]["ripple_factor"] for k in ("conventional", "predictive")}
+        gs = g["grid_summary"]
+        assert gs["points"] == 81 and gs["level"] == 0 and gs["both"] == 0
+        for i in range(2):  # no run of any kind reaches either controller's experimental δ
+            assert not any(p["level"][i]["status"] == "matched"
+                           for p in [g["baseline"], *g["effects"], *g["grid"], *g["combinations"]])
+    g = s["experiments"]["cases"]["100 rpm"]
+    assert (g["grid_summary"]["ratio"], s["experiments"]["cases"]["1300 rpm"]["grid_summary"]["ratio"]) == (16, 36)
+    best = g["grid_summary"]["closest"][0]
+    assert best["settings"] == {"dead time": "none", "threshold voltage": "none", "ADC": "10 bit", "current noise": "0.2 A"}
+    for kind in ("conventional", "predictive"):
+        again = dtclab.simulate(dtclab.load_scenario(BASE, {
+            "control.kind": kind, "operation.speed_rpm": 100.0, "sensing.current_quantum": 50.0 / 1024,
+            "sensing.current_noise": 0.2, "operation.duration": 0.3}))
+        assert again.metrics["ripple_factor"] == best["values"][kind]
+    assert [p["outcome"] for p in g["combinations"]] == [
+        "reaches neither", "reaches the ratio, not the level", "reaches neither", "reaches neither"]
+    assert (out / "kaboli2008" / "fig_experiments.png").read_bytes()[:4] == b"\x89PNG"

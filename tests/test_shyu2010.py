@@ -103,3 +103,32 @@ def test_at_the_top_speed_the_two_designs_are_equal_on_the_small_machine(study):
     assert (top["4kW"]["rms"], top["4kW"]["std"]) == ("lower", "lower")
     assert top["0.37kW"]["saturated_share"] > 0.5 and top["4kW"]["saturated_share"] > 0.5
     assert all(summary["claims"]["theory_exact"].values())
+
+
+def test_the_experiment_gap_is_computed_from_its_runs(study):
+    """Towards the experiment (0.37 kW, Fig. 6): the baseline is the main table's run; a grid point
+    simulated again from the keys its settings name gives the stored value; the published counts and
+    verdicts are pinned (a change of physics that moves them fails here)."""
+    import dtclab
+    from dtclab.studies.shyu2010 import BASE
+
+    summary, d = study
+    g = summary["experiments"]["cases"]["0.37 kW"]
+    cases = _cases(summary)
+    assert g["baseline"]["values"] == {k: cases[("0.37kW", 1.0, k)]["torque_rms_error"] for k in ("kang_sul", "shyu")}
+    best = g["grid_summary"]["closest"][0]
+    assert best["settings"] == {"dead time": "none", "threshold voltage": "0.7 V", "ADC": "10 bit",
+                                "current noise": "none"}
+    for kind in ("kang_sul", "shyu"):
+        again = dtclab.simulate(dtclab.load_scenario(BASE, {
+            "control.kind": kind, "machine.preset": "shyu2010-0.37kW", "operation.torque_ref": 0.4,
+            "inverter.threshold_voltage": 0.7, "sensing.current_quantum": 10.0 / 1024, "operation.duration": 0.4}))
+        assert again.metrics["torque_rms_error"] == best["values"][kind]
+    gs = g["grid_summary"]
+    assert (gs["points"], gs["level"], gs["ratio"], gs["both"]) == (180, 11, 21, 1)
+    assert best["outcome"] == "reaches the level and the ratio" and best["score"] <= 1.0
+    assert [p["outcome"] for p in g["combinations"]] == [
+        "reaches neither", "reaches neither", "reaches neither", "reaches the ratio, not the level", "reaches neither"]
+    assert g["experiment_improvement"] == pytest.approx(1 - 0.0308 / 0.0342, rel=1e-12)
+    assert "## Towards the experiments" in (d / "table.md").read_text()
+    assert (d / "fig_experiments.png").read_bytes()[:4] == b"\x89PNG"
