@@ -241,6 +241,8 @@ def test_one_line_errors_for_the_speed_loop_keys():
            ({"operation.load_steps": [[0.1, 5.0]]}, "operation.load_steps"),
            ({"operation.mechanics": True, "operation.load_steps": [[0.1, 5.0], [0.05, 1.0]]}, "operation.load_steps"),
            ({"operation.mechanics": True, "operation.load_steps": [[0.1]]}, "operation.load_steps[0]"),
+           ({"operation.mechanics": True, "operation.load_steps": [[0.1 + 1e-6 * i, 1.0] for i in range(5)]},
+            "operation.load_steps"),  # five steps within one control period
            ({"control.speed_control": "pi", "operation.speed_ref_steps": [[0.5, 2e5]]}, "operation.speed_ref_steps[0]"),
            ({"operation.mechanics": True, "operation.load_model": "quadratic", "operation.speed_rpm": 0.0,
              "operation.initial": "zero"}, "operation.load_speed_rpm"),
@@ -260,3 +262,14 @@ def test_a_speed_loop_implies_mechanics_and_resolves_its_reference():
     assert sc.operation.mechanics is True and sc.operation.speed_ref_rpm == 700.0
     again = dtclab.load_scenario(tomllib.loads(sc.to_toml()))
     assert again == sc
+
+
+def test_several_load_steps_inside_one_period_each_split_it():
+    k = 200
+    times = [(k + f) * TS for f in (0.1, 0.45, 0.8, 0.95)]
+    sc = dtclab.load_scenario(None, {"operation.mechanics": True, "operation.load_steps": [[t, 5.0 * i] for i, t in
+                                                                                             enumerate(times)],
+                                     "operation.duration": 0.04, "operation.settle": 0.03, "output.dt": 0.0})
+    seg = dtclab.simulate(sc).segments
+    inside = seg["t"][(seg["t"] > k * TS) & (seg["t"] < (k + 1) * TS)]
+    assert np.all(np.isin(np.array(times), inside))

@@ -16,6 +16,8 @@ MAX_PLAN_SEGMENTS = 8
 MAX_HORIZON = 5
 #: Most sample instants per period.
 MAX_SAMPLES = 4
+#: Most load steps (``operation.load_steps``) inside one control period.
+MAX_LOAD_STEPS = 4
 
 # The compiled kernels pass records (rows of these arrays), not arrays, between per-period
 # functions: numba reference-counts every array argument of a call (~20 ns each), records are free.
@@ -132,7 +134,11 @@ PLANT_STATE_DTYPE = np.dtype(
         ("sign", np.float64, (3,)),  # phase-current signs taken at the last inverter event
         # the shaft's load (operation.load_steps, model.mechanics)
         ("load", np.float64),  # load torque setting in force [N·m]
-        ("load_next", np.int64),  # index of the next load step not yet applied
+        ("load_next", np.int64),  # index of the next load step of the schedule not yet staged
+        ("load_n", np.int64),  # load steps staged for this period
+        ("load_i", np.int64),  # the next staged step to apply
+        ("load_t", np.float64, (MAX_LOAD_STEPS,)),  # staged steps: absolute times [s]
+        ("load_v", np.float64, (MAX_LOAD_STEPS,)),  # and settings [N·m]
     ]
 )
 

@@ -52,6 +52,42 @@ def sign_integral(f0: float, f1: float, h: float) -> float:
     return sign_of(f0) * tc + sign_of(f1) * (h - tc)
 
 
+@numba.njit(cache=True, inline="always")
+def _edges(plan, s: int, first: bool, lo: float, hi: float, ts: float, vdc: float, dead_time: float,
+           i0: complex, di: complex, t0: float):
+    """Walk ``plan`` from the commanded state ``s``: the error of every leg change at a segment start
+    in ``[lo, hi)`` (none at the first command when ``first``: the converter's initial state), the
+    current at an offset τ being ``i0 + di (τ − t0)`` [A]. Returns ``(error [V·s], state reached)``
+    (the walk stops at ``hi``)."""
+    acc = 0j
+    start = 0.0
+    for j in range(plan.n):
+        if start >= hi:
+            break
+        end = plan_segment_end(plan, j, start, ts)
+        if end <= start:
+            continue
+        new = resolve_state(plan.vec[j], s)
+        if not first and new != s and start >= lo:
+            acc += edge_error(s, new, vdc, dead_time, i0 + di * (start - t0))
+        first = False
+        s = new
+        start = end
+    return acc, s
+
+
+@numba.njit(cache=True, inline="always")
+def _threshold(v_th: float, i_a: complex, i_b: complex, h: float) -> complex:
+    """``−2/3 v_th Σ a^x ∫ sign(i_x) dt`` [V·s] over ``h`` [s] with the current on the straight line
+    from ``i_a`` to ``i_b`` [A]."""
+    th = 0j
+    rot = 1.0 + 0j
+    for x in range(3):
+        th += rot * sign_integral(phase_current(i_a, x), phase_current(i_b, x), h)
+        rot = rot * _A
+    return -(2.0 / 3.0) * v_th * th
+
+
 @numba.njit(cache=True)
 def expected_error(cs, plan_prev, plan_cur, vdc: float, t1: float, ts: float, dead_time: float, v_th: float,
                    i_prev: complex, i_now: complex) -> complex:
@@ -75,53 +111,14 @@ def expected_error(cs, plan_prev, plan_cur, vdc: float, t1: float, ts: float, de
     acc = 0j
     if dead_time > 0.0:
         di = (i_now - i_prev) / ts
-        s = cs.cmd_state
-        first = cs.cmd_walked == 0  # the first plan starts the converter: no edge at t = 0
-        start = 0.0
-        for j in range(plan_prev.n):
-            end = plan_segment_end(plan_prev, j, start, ts)
-            if end <= start:
-                continue
-            new = resolve_state(plan_prev.vec[j], s)
-            if not first and new != s and start >= t1:
-                acc += edge_error(s, new, vdc, dead_time, i_prev + di * (start - t1))
-            first = False
-            s = new
-            start = end
+        err, s = _edges(plan_prev, cs.cmd_state, cs.cmd_walked == 0, t1, math.inf, ts, vdc, dead_time, i_prev, di, t1)
         cs.cmd_state = s
         cs.cmd_walked = 1
-        start = 0.0
-        for j in range(plan_cur.n):
-            if start >= t1:
-                break
-            end = plan_segment_end(plan_cur, j, start, ts)
-            if end <= start:
-                continue
-            new = resolve_state(plan_cur.vec[j], s)
-            if new != s:
-                acc += edge_error(s, new, vdc, dead_time, i_prev + di * (ts - t1 + start))
-            s = new
-            start = end
+        rest, _ = _edges(plan_cur, s, False, 0.0, t1, ts, vdc, dead_time, i_prev, di, t1 - ts)
+        acc += err + rest
     if v_th > 0.0:
-        th = 0j
-        rot = 1.0 + 0j
-        for x in range(3):
-            th += rot * sign_integral(phase_current(i_prev, x), phase_current(i_now, x), ts)
-            rot = rot * _A
-        acc -= (2.0 / 3.0) * v_th * th
+        acc += _threshold(v_th, i_prev, i_now, ts)
     return acc
-
-
-@numba.njit(cache=True, inline="always")
-def threshold_voltage(v_th: float, i_s: complex) -> complex:
-    """Space vector [V] of the threshold drops ``−v_th sign(i_x)`` of the three poles at the current
-    ``i_s`` [A]: ``−2/3 v_th Σ a^x sign(i_x)``."""
-    acc = 0j
-    rot = 1.0 + 0j
-    for x in range(3):
-        acc += rot * sign_of(phase_current(i_s, x))
-        rot = rot * _A
-    return -(2.0 / 3.0) * v_th * acc
 
 
 @numba.njit(cache=True)
@@ -138,41 +135,11 @@ def flight_error(cs, plan, vdc: float, t1: float, ts: float, dead_time: float, v
     acc = 0j
     h = ts - t1
     if dead_time > 0.0:
-        di = (i_end - i_now) / h
-        s = cs.cmd_state
-        first = cs.cmd_walked == 0
-        start = 0.0
-        for j in range(plan.n):
-            end = plan_segment_end(plan, j, start, ts)
-            if end <= start:
-                continue
-            new = resolve_state(plan.vec[j], s)
-            if not first and new != s and start >= t1:
-                acc += edge_error(s, new, vdc, dead_time, i_now + di * (start - t1))
-            first = False
-            s = new
-            start = end
+        acc, _ = _edges(plan, cs.cmd_state, cs.cmd_walked == 0, t1, math.inf, ts, vdc, dead_time, i_now,
+                        (i_end - i_now) / h, t1)
     if v_th > 0.0:
-        th = 0j
-        rot = 1.0 + 0j
-        for x in range(3):
-            th += rot * sign_integral(phase_current(i_now, x), phase_current(i_end, x), h)
-            rot = rot * _A
-        acc -= (2.0 / 3.0) * v_th * th
+        acc += _threshold(v_th, i_now, i_end, h)
     return acc
-
-
-@numba.njit(cache=True)
-def plan_state_end(cs, plan, ts: float) -> int:
-    """The commanded switching state at the end of ``plan`` started from ``cs.cmd_state``."""
-    s = cs.cmd_state
-    start = 0.0
-    for j in range(plan.n):
-        end = plan_segment_end(plan, j, start, ts)
-        if end > start:
-            s = resolve_state(plan.vec[j], s)
-        start = end
-    return s
 
 
 @numba.njit(cache=True)
@@ -180,20 +147,18 @@ def plan_error(plan, s0: int, vdc: float, ts: float, dead_time: float, v_th: flo
     """Expected applied − commanded volt-seconds [V·s] of a plan about to be issued, from the
     commanded state ``s0`` with the current ``i_s`` [A] held over the period: every leg change
     (an edge at the start too) and the threshold drops over the whole period."""
-    acc = threshold_voltage(v_th, i_s) * ts
+    acc = _threshold(v_th, i_s, i_s, ts)
     if dead_time > 0.0:
-        s = s0
-        start = 0.0
-        for j in range(plan.n):
-            end = plan_segment_end(plan, j, start, ts)
-            if end <= start:
-                continue
-            new = resolve_state(plan.vec[j], s)
-            if new != s:
-                acc += edge_error(s, new, vdc, dead_time, i_s)
-            s = new
-            start = end
+        err, _ = _edges(plan, s0, False, 0.0, math.inf, ts, vdc, dead_time, i_s, 0j, 0.0)
+        acc += err
     return acc
+
+
+@numba.njit(cache=True)
+def plan_state_end(cs, plan, ts: float) -> int:
+    """The commanded switching state at the end of ``plan`` started from ``cs.cmd_state``."""
+    _, s = _edges(plan, cs.cmd_state, True, 0.0, math.inf, ts, 0.0, 0.0, 0j, 0j, 0.0)
+    return s
 
 
 @numba.njit(cache=True)

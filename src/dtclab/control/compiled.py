@@ -15,7 +15,8 @@ controller takes (:func:`~dtclab.control.dispatch.controller_step`)::
   with the fields of :data:`~dtclab.common.records.CONTROLLER_STATE_FIELDS` dtclab's estimators
   and predictors (``estimate_flux``, ``state_at_apply``, …) work on it directly;
 * ``k``, ``torque_ref`` — the period index and T* [N·m];
-* ``smp`` — the period's samples (``SAMPLES_DTYPE``: ``t``, ``n``, ``i_s``, ``psi_true``);
+* ``smp`` — the period's samples (``SAMPLES_DTYPE``: ``t``, ``n``, ``i_s``, ``psi_true``, and
+  ``flux_ref``, the period's ψ*: the scenario's, or lowered by field weakening);
   ``vdc``, ``omega_m`` — measured DC-link voltage [V] and speed [rad/s];
 * ``plan_prev``, ``plan_cur`` — the plans of periods k−1 and k (``PLAN_DTYPE``); ``plan_out`` —
   the plan to write: period ``k + delay``'s, ``n`` segments ``(vec[j], dur[j])`` filling ``ts``;

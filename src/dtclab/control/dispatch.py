@@ -34,7 +34,8 @@ def controller_step(cp, cs, k: int, torque_ref: float, smp, vdc: float, omega_m:
     torque_ref : float
         T* [N·m].
     smp : record (SAMPLES_DTYPE)
-        This period's samples.
+        This period's samples, and ``smp.flux_ref``, the period's flux reference [Wb] (which every
+        built-in controller uses: constant, or lowered by field weakening).
     vdc, omega_m : float
         Measured DC-link voltage [V] and mechanical speed [rad/s].
     plan_prev, plan_cur : record (PLAN_DTYPE)

@@ -57,8 +57,23 @@ class FieldWeakening(NamedTuple):
 def field_weakening(scenario) -> FieldWeakening:
     """The law of a resolved scenario (``control.field_weakening``, ``control.field_weakening_margin``)."""
     c = scenario.control
+    if not c.field_weakening:
+        return NO_FIELD_WEAKENING
     return FieldWeakening(int(bool(c.field_weakening)), float(scenario.flux_ref),
                           float(c.field_weakening_margin) / math.sqrt(3.0), float(scenario.controller_machine().pp))
+
+
+#: The law off (ψ* stays the nominal flux; the flux field is not read).
+NO_FIELD_WEAKENING = FieldWeakening(0, 1.0, 1.0, 1.0)
+
+
+def scenario_flux(scenario, omega_m: float) -> float:
+    """ψ* [Wb] of a resolved scenario at the mechanical speed ``omega_m`` [rad/s] and its Vdc: the
+    flux reference, lowered by the law when ``control.field_weakening`` is on (for set-up code:
+    the initial state, the first samples, the warnings)."""
+    if not scenario.control.field_weakening:
+        return float(scenario.flux_ref)
+    return flux_reference(field_weakening(scenario), float(scenario.inverter.vdc), omega_m)
 
 
 def base_speed(fw: FieldWeakening, vdc: float) -> float:

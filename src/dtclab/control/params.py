@@ -38,7 +38,8 @@ class ControlParams(NamedTuple):
     delay : int
         0 (plan applies in the period of its samples) or 1 (in the next period).
     flux_ref : float
-        Stator-flux amplitude reference [Wb].
+        Stator-flux amplitude reference [Wb] below base speed; the controllers read the period's
+        reference from the samples (``smp.flux_ref``, :mod:`dtclab.control.fieldweakening`).
     torque_band, flux_band : float
         Hysteresis half-widths [N·m], [Wb].
     table : int

@@ -26,7 +26,7 @@ import math
 import numpy as np
 
 from ..common.errors import DtclabInputError, DtclabRunError
-from ..control.fieldweakening import field_weakening, flux_reference
+from ..control.fieldweakening import scenario_flux
 from ..model.machine import rpm_to_rad_s
 from ..model.steady import steady_state
 from .loop import RUNAWAY_SPEED
@@ -95,7 +95,7 @@ def operating_point_warnings(sc, plant, m, metrics: dict, flux_ref_mean: "float 
     """
     op = sc.operation
     omega_e = plant.pp * rpm_to_rad_s(op.speed_rpm)
-    psi = flux_reference(field_weakening(sc), sc.inverter.vdc, rpm_to_rad_s(op.speed_rpm))
+    psi = scenario_flux(sc, rpm_to_rad_s(op.speed_rpm))
     limit = 2.0 / math.pi * sc.inverter.vdc
     out = []
     schedule = [] if sc.control.speed_control == "pi" else [op.torque_ref, *(float(s[1]) for s in op.torque_steps)]

@@ -56,27 +56,25 @@ def _record(p, seg, t0: float, h: float, state: int, u: complex, vdc: float, ome
 
 @numba.njit(cache=True, inline="always")
 def _advance(m, mech, p, seg, t0: float, h: float, state: int, u: complex, vdc: float, ts: float, phi_ts, gain, md,
-             dcache, loads) -> None:
+             dcache) -> None:
     """Propagate the plant state ``p`` over [t0, t0 + h) under the voltage ``u`` (commanded ``state``)
     and record the segment. ``dcache`` holds two more lengths with their transition matrices
-    (:func:`dead_time_cache`). With mechanics, ``loads = (times [s], settings [N·m])`` are the
-    load steps: one inside the interval splits it at its exact time (one within 1e-6 Ts of an end
-    acts at that end)."""
+    (:func:`dead_time_cache`). With mechanics, a load step staged in ``p`` (:func:`stage_loads`)
+    inside the interval splits it at its exact time (one within 1e-6 Ts of an end acts at that end)."""
     if mech.enabled:
-        lt, lv = loads
         tol = 1e-6 * ts
-        i = p.load_next
-        while i < lt.shape[0] and lt[i] < t0 + h - tol:
-            if lt[i] > t0 + tol:  # inside: the piece before it, under the old setting
-                h1 = lt[i] - t0
+        i = p.load_i
+        while i < p.load_n and p.load_t[i] < t0 + h - tol:
+            if p.load_t[i] > t0 + tol:  # inside: the piece before it, under the old setting
+                h1 = p.load_t[i] - t0
                 new_s, new_r, w_end, omega_e = advance_coupled(m, mech, p.psi_s, p.psi_r, p.omega_m, u, h1, p.load)
                 p.omega_m = w_end
                 _record(p, seg, t0, h1, state, u, vdc, omega_e, new_s, new_r)
                 t0 += h1
                 h -= h1
-            p.load = lv[i]
+            p.load = p.load_v[i]
             i += 1
-        p.load_next = i
+        p.load_i = i
         new_s, new_r, w_end, omega_e = advance_coupled(m, mech, p.psi_s, p.psi_r, p.omega_m, u, h, p.load)
         p.omega_m = w_end
     else:
@@ -91,6 +89,24 @@ def _advance(m, mech, p, seg, t0: float, h: float, state: int, u: complex, vdc: 
             phi = transition_from(m, md, h)
         new_s, new_r = step(p.psi_s, p.psi_r, u, phi, gain)
     _record(p, seg, t0, h, state, u, vdc, omega_e, new_s, new_r)
+
+
+@numba.njit(cache=True)
+def stage_loads(p, times, settings, t_end: float, ts: float) -> None:
+    """Stage in ``p`` the load steps ``(times [s], settings [N·m])`` of the schedule that act before
+    ``t_end`` [s] (the end of the period about to run; at most
+    :data:`~dtclab.common.records.MAX_LOAD_STEPS`, a limit the scenario checks), for
+    :func:`_advance`. One within 1e-6 Ts of ``t_end`` acts at the next period's start."""
+    n = 0
+    i = p.load_next
+    while i < times.shape[0] and times[i] < t_end - 1e-6 * ts and n < p.load_t.shape[0]:
+        p.load_t[n] = times[i]
+        p.load_v[n] = settings[i]
+        n += 1
+        i += 1
+    p.load_next = i
+    p.load_n = n
+    p.load_i = 0
 
 
 #: The shaft has run away beyond this speed [rad/s]: the largest ``operation.speed_rpm`` a scenario
@@ -119,7 +135,7 @@ def take_sample(m, sens, p, smp, j: int) -> None:
 
 @numba.njit(cache=True, inline="always")
 def _ideal_segment(k: int, m, mech, sens, vdc: float, ts: float, smp, p, seg, t_in: float, t_end: float, j: int,
-                   state: int, phi_ts, gain, md, dcache, loads):
+                   state: int, phi_ts, gain, md, dcache):
     """One plan segment ``[t_in, t_end)`` with an ideal inverter, split at the sample instants only.
     Returns the new ``(t_in, j)`` (time reached, next sample)."""
     t_k = k * ts
@@ -128,19 +144,19 @@ def _ideal_segment(k: int, m, mech, sens, vdc: float, ts: float, smp, p, seg, t_
     u = state_voltage(state, vdc)
     while j < ns and smp.t[j] < t_end:
         if smp.t[j] > t_in:
-            _advance(m, mech, p, seg, t_k + t_in, smp.t[j] - t_in, state, u, vdc, ts, phi_ts, gain, md, dcache, loads)
+            _advance(m, mech, p, seg, t_k + t_in, smp.t[j] - t_in, state, u, vdc, ts, phi_ts, gain, md, dcache)
             t_in = smp.t[j]
         take_sample(m, sens, p, smp, j)
         j += 1
     if t_end > t_in:
-        _advance(m, mech, p, seg, t_k + t_in, t_end - t_in, state, u, vdc, ts, phi_ts, gain, md, dcache, loads)
+        _advance(m, mech, p, seg, t_k + t_in, t_end - t_in, state, u, vdc, ts, phi_ts, gain, md, dcache)
         t_in = t_end
     return t_in, j
 
 
 @numba.njit(cache=True, inline="always")
 def _event_segment(k: int, m, mech, sens, inv, vdc: float, ts: float, smp, p, seg, t_in: float, t_end: float,
-                   j: int, state: int, phi_ts, gain, md, dcache, loads):
+                   j: int, state: int, phi_ts, gain, md, dcache):
     """One plan segment ``[t_in, t_end)`` with dead time and threshold voltage
     (:mod:`dtclab.model.converter`), split at every inverter event and sample instant.
 
@@ -164,7 +180,7 @@ def _event_segment(k: int, m, mech, sens, inv, vdc: float, ts: float, smp, p, se
             t_next = smp.t[j]
         if t_next > t_in:
             u = pole_voltage(p, inv.v_th, vdc, t_in)
-            _advance(m, mech, p, seg, t_k + t_in, t_next - t_in, state, u, vdc, ts, phi_ts, gain, md, dcache, loads)
+            _advance(m, mech, p, seg, t_k + t_in, t_next - t_in, state, u, vdc, ts, phi_ts, gain, md, dcache)
             t_in = t_next
         if t_blank == t_in:  # an end of blanking: an inverter event
             take_signs(p, stator_current(m, p.psi_s, p.psi_r))
@@ -176,7 +192,7 @@ def _event_segment(k: int, m, mech, sens, inv, vdc: float, ts: float, smp, p, se
 
 @numba.njit(cache=True, inline="always")
 def execute_period(k: int, m, mech, sens, inv, vdc: float, ts: float, delay: int, smp, plan, p, seg,
-                   phi_ts, gain, md, dcache, loads) -> None:
+                   phi_ts, gain, md, dcache) -> None:
     """Apply ``plan`` over ``[t_k, t_{k+1})``, taking the scheduled samples when ``delay = 1``.
 
     Parameters
@@ -198,8 +214,6 @@ def execute_period(k: int, m, mech, sens, inv, vdc: float, ts: float, delay: int
         at constant speed (:func:`speed_cache`).
     dcache : tuple
         Two more interval lengths and their transition matrices (:func:`dead_time_cache`).
-    loads : tuple of ndarray
-        The load steps ``(times [s], settings [N·m])`` (with mechanics; see :func:`_advance`).
     """
     if inv.min_pulse > 0.0:
         drop_short_pulses(plan, ts, inv.min_pulse, p.switch_state)
@@ -212,10 +226,10 @@ def execute_period(k: int, m, mech, sens, inv, vdc: float, ts: float, delay: int
         state = resolve_state(plan.vec[s], p.switch_state)
         if inv.events == 0:
             t_in, j = _ideal_segment(k, m, mech, sens, vdc, ts, smp, p, seg, t_in, t_end, j, state, phi_ts, gain,
-                                     md, dcache, loads)
+                                     md, dcache)
         else:
             t_in, j = _event_segment(k, m, mech, sens, inv, vdc, ts, smp, p, seg, t_in, t_end, j, state, phi_ts,
-                                     gain, md, dcache, loads)
+                                     gain, md, dcache)
     if inv.events != 0:
         shift_blanking(p, ts)
 
@@ -304,7 +318,7 @@ def _periods(step, k_start: int, k_end: int, m, mech, sens, inv, vdc: float, ts:
     dcache = dead_time_cache(m, md, inv, ts)
     outer = drive[0].enabled != 0 or drive[4].enabled != 0
     flux_logged = drive[4].enabled != 0
-    loads = drive[5]
+    load_times, load_settings = drive[5]
     i_ref = 0
     for k in range(k_start, k_end):
         while i_ref + 1 < ref_periods.shape[0] and ref_periods[i_ref + 1] <= k:
@@ -321,7 +335,9 @@ def _periods(step, k_start: int, k_end: int, m, mech, sens, inv, vdc: float, ts:
                 fault = _plan_fault(plans[k], ts, check_width)
                 if fault != 0:
                     return k, fault
-        execute_period(k, m, mech, sens, inv, vdc, ts, delay, smp, plans[k], p, seg, phi_ts, gain, md, dcache, loads)
+        if mech.enabled:
+            stage_loads(p, load_times, load_settings, (k + 1) * ts, ts)
+        execute_period(k, m, mech, sens, inv, vdc, ts, delay, smp, plans[k], p, seg, phi_ts, gain, md, dcache)
         if not abs(p.omega_m) <= RUNAWAY_SPEED:
             return k, RUNAWAY
         if delay == 1:
@@ -388,6 +404,8 @@ def take_samples_at(m, sens, pst, samples) -> None:
 @numba.njit(cache=True)
 def execute_period_at(k: int, m, mech, sens, inv, vdc: float, ts: float, delay: int, samples, plans, pst, seg,
                       phi_ts, gain, md, dcache, loads) -> None:
-    """:func:`execute_period` on whole arrays (for the Python loop of user controllers)."""
-    execute_period(k, m, mech, sens, inv, vdc, ts, delay, samples[0], plans[k], pst[0], seg, phi_ts, gain, md, dcache,
-                   loads)
+    """:func:`execute_period` on whole arrays, with the load steps ``loads = (times, settings)``
+    staged first (for the Python loop of user controllers)."""
+    if mech.enabled:
+        stage_loads(pst[0], loads[0], loads[1], (k + 1) * ts, ts)
+    execute_period(k, m, mech, sens, inv, vdc, ts, delay, samples[0], plans[k], pst[0], seg, phi_ts, gain, md, dcache)

@@ -125,8 +125,9 @@ def window_moments(t, w, torque, torque_ref, i_s, flux, flux_ref, omega1: float)
     Returns ``(T_mean, T_ref_mean, var_T, mse_T, flux_mean, mse_flux, mean_i2, I1, mse_ripple)``:
     means of T, T*, (T − T_mean)², (T − T*)², |ψ_s|, (|ψ_s| − ψ*)², |i_s|², the fundamental
     amplitude ``I_1 = mean(i_s e^{−jω₁t})`` and ``mean|i_s − I_1 e^{jω₁t}|²``; ``flux_ref`` holds
-    ψ* at the nodes.
+    ψ* at the nodes, or one value for all.
     """
+    one = flux_ref.shape[0] == 1
     n = t.shape[0]
     W = 0.0
     s_t = 0.0
@@ -154,7 +155,7 @@ def window_moments(t, w, torque, torque_ref, i_s, flux, flux_ref, omega1: float)
         wq = w[q]
         var_t += wq * (torque[q] - t_mean) ** 2
         mse_t += wq * (torque[q] - torque_ref[q]) ** 2
-        mse_f += wq * (flux[q] - flux_ref[q]) ** 2
+        mse_f += wq * (flux[q] - flux_ref[0 if one else q]) ** 2
         d = i_s[q] - i1 * rot[q]
         mse_r += wq * (d.real ** 2 + d.imag ** 2)
     return (t_mean, s_ref / W, var_t / W, mse_t / W, s_f / W, mse_f / W, s_i2 / W, i1, mse_r / W)
@@ -185,8 +186,7 @@ def metrics_from_samples(t: np.ndarray, w: np.ndarray, torque: np.ndarray, torqu
         |ψ_s| at the nodes, if already known [Wb].
     """
     omega1 = mean_angular_speed(t, psi_s, w, phase_stride)
-    if np.ndim(flux_ref) == 0:
-        flux_ref = np.full(t.shape, float(flux_ref))
+    flux_ref = np.asarray(flux_ref, dtype=np.float64).reshape(-1)
     (t_mean, ref_mean, var_t, mse_t, f_mean, mse_f, mean_i2, i1, mse_r) = window_moments(
         t, w, torque, torque_ref, i_s, np.abs(psi_s) if flux is None else flux, flux_ref, omega1)
     ripple = math.sqrt(mse_r)

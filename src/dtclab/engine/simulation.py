@@ -15,8 +15,8 @@ import numpy as np
 
 from ..control.builtin import control_params, new_plans, new_samples
 from ..control.compiled import CompiledController
-from ..control.fieldweakening import field_weakening, flux_reference
-from ..control.speed import speed_params, speed_reference
+from ..control.fieldweakening import NO_FIELD_WEAKENING, field_weakening, scenario_flux
+from ..control.speed import NO_SPEED_LOOP, speed_params, speed_reference
 from ..control.params import PLAN_SEGMENTS
 from ..control.protocol import Controller, Measurement, check_controller, check_plan
 from .health import divergence_error, first_bad_period, operating_point_warnings
@@ -89,9 +89,15 @@ def initial_state(sc: Scenario) -> tuple[complex, complex]:
         return 0j, 0j
     plant = sc.plant_machine()
     omega_m = rpm_to_rad_s(sc.operation.speed_rpm)
-    psi = flux_reference(field_weakening(sc), sc.inverter.vdc, omega_m)
+    psi = scenario_flux(sc, omega_m)
     psi_s, psi_r, _ = steady_state(plant, psi, sc.operation.torque_ref, plant.pp * omega_m)
     return psi_s, psi_r
+
+
+_NOTHING = np.zeros(0)
+#: ``drive`` without a speed loop, field weakening or load steps (nothing of it is read or written).
+DRIVE_OFF = (NO_SPEED_LOOP, np.zeros(1, dtype=np.int64), np.zeros(1), np.zeros(1, SPEED_STATE_DTYPE), NO_FIELD_WEAKENING,
+             (_NOTHING, _NOTHING))
 
 
 def _drive(sc: Scenario, ts: float) -> tuple:
@@ -99,6 +105,8 @@ def _drive(sc: Scenario, ts: float) -> tuple:
     the speed controller, its reference schedule (first periods, rad/s) and state, the field
     weakening, the load steps (times [s], settings [N·m])."""
     op = sc.operation
+    if sc.control.speed_control == "none" and not sc.control.field_weakening and not op.load_steps:
+        return DRIVE_OFF
     sp = speed_params(sc, first_period(op.magnetize, ts))
     times, values = speed_reference(sc)
     sstate = np.zeros(1, SPEED_STATE_DTYPE)
@@ -135,10 +143,11 @@ class _Run:
         self.pst[0]["psi_s"] = psi_s0
         self.pst[0]["psi_r"] = psi_r0
         self.pst[0]["omega_m"] = rpm_to_rad_s(op.speed_rpm)
-        self.pst[0]["load"] = op.load_torque
+        if op.load_torque != 0.0:
+            self.pst[0]["load"] = op.load_torque
         self.drive = _drive(sc, self.ts)
         self.plans = new_plans(self.n, self.ts)
-        self.samples = new_samples(self.sample_times, flux_reference(self.drive[4], self.vdc, self.pst[0]["omega_m"]))
+        self.samples = new_samples(self.sample_times, scenario_flux(sc, self.pst[0]["omega_m"]))
         # written before read (the segments up to n_segments; every log row by the built-in
         # controllers): no zero-filling, which also spares the page faults of fresh zero pages
         # (with inverter events, each command's end of blanking and up to 3 carried over add one each)
@@ -329,11 +338,10 @@ def _given_references(run: _Run):
     the speed loop's T* per period from the log when it runs — and the flux reference, a constant
     [Wb] or, with field weakening, the log's ``(times, values)`` per period; fills the log's
     ``flux_ref`` when it is constant."""
-    t_k = run.ts * np.arange(run.n)
     if run.drive[4].enabled:
-        flux = _changes(t_k, run.log["flux_ref"].copy())
+        flux = _changes(run.ts * np.arange(run.n), run.log["flux_ref"].copy())
     else:
         run.log["flux_ref"] = flux = run.sc.flux_ref
     if run.drive[0].enabled:
-        return (*_changes(t_k, run.log["torque_ref"].copy()), flux)
+        return (*_changes(run.ts * np.arange(run.n), run.log["torque_ref"].copy()), flux)
     return run.ref_times, run.ref_values, flux

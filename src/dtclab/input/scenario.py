@@ -25,7 +25,7 @@ import tomli_w
 from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, ValidationError, model_validator
 
 from ..common.errors import DtclabInputError
-from ..common.records import MAX_HORIZON
+from ..common.records import MAX_HORIZON, MAX_LOAD_STEPS
 from ..model.machine import MachineParams, machine_preset, preset_names, rpm_to_rad_s
 from ..model.steady import steady_state
 
@@ -357,6 +357,12 @@ def _check_cross(sc: Scenario) -> None:
                            ("operation.speed_ref_steps", bool(op.speed_ref_steps))):
             if given:
                 raise DtclabInputError(key, "is the speed loop's reference: needs control.speed_control = 'pi'")
+    times = [float(x[0]) for x in op.load_steps]
+    for i in range(len(times) - MAX_LOAD_STEPS):
+        if times[i + MAX_LOAD_STEPS] - times[i] < c.ts:
+            raise DtclabInputError("operation.load_steps", f"at most {MAX_LOAD_STEPS} steps within one control period "
+                                   f"(control.ts = {c.ts} s): steps {i}…{i + MAX_LOAD_STEPS} lie within "
+                                   f"{times[i + MAX_LOAD_STEPS] - times[i]:.3g} s")
     if op.load_steps and not sc.mechanics:
         raise DtclabInputError("operation.load_steps", "acts on the shaft: needs operation.mechanics = true (or "
                                "control.speed_control = 'pi', which implies it)")

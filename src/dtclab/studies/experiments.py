@@ -55,6 +55,37 @@ class Setting:
     per_case: dict = field(default_factory=dict)
 
 
+def dead_time(us: float, compensated: bool = False) -> Setting:
+    """``inverter.dead_time`` of ``us`` µs (with ``control.deadtime_compensation``)."""
+    over = {"inverter__dead_time": us * 1e-6}
+    if compensated:
+        over["control__deadtime_compensation"] = True
+    return Setting("dead time", f"{us:g} µs" + (", compensated" if compensated else ""), over)
+
+
+def threshold(volts: float) -> Setting:
+    """``inverter.threshold_voltage`` of ``volts`` V."""
+    return Setting("threshold voltage", f"{volts:g} V", {"inverter__threshold_voltage": volts})
+
+
+def adc(bits: int, span: float) -> Setting:
+    """A ``bits``-bit current ADC over ``span`` A (e.g. 10 A for ±5 A): ``sensing.current_quantum``."""
+    return Setting("ADC", f"{bits} bit", {"sensing__current_quantum": span / 2**bits})
+
+
+def noise(amps: float, unit: str = "A") -> Setting:
+    """``sensing.current_noise`` of ``amps`` A rms, labelled in ``unit`` (``"A"`` or ``"mA"``)."""
+    shown = amps * 1e3 if unit == "mA" else amps
+    return Setting("current noise", f"{shown:g} {unit}", {"sensing__current_noise": amps})
+
+
+#: The estimator (a pure integrator) started from zero while the machine is already magnetised.
+ESTIMATOR_ZERO = Setting("estimator start", "from zero, machine running", {"control__estimator_init": "zero"})
+#: The baseline setting of each grid factor (nothing changed).
+NONE = {"dead time": Setting("dead time", "none", {}), "threshold voltage": Setting("threshold voltage", "none", {}),
+        "ADC": Setting("ADC", "ideal", {}), "current noise": Setting("current noise", "none", {})}
+
+
 @dataclass(frozen=True)
 class GapDesign:
     """What a study runs to compare its simulation with the paper's experiments (module docstring).
@@ -313,6 +344,11 @@ def findings(summary: dict) -> list[str]:
             f"{p['name']}: {p['outcome']} (score {p['score']:.2f}; {_values_text(summary, p['values'])}, "
             f"improvement {100 * p['improvement']:+.1f} %)" for p in s["combinations"]) + ".")
     return out
+
+
+def readme_block(title: str, summary: dict, intro: str) -> str:
+    """A study's experiment-gap block of the README (under ``title``)."""
+    return "\n".join([title, ""] + section_lines(summary, intro)) + "\n"
 
 
 def section_lines(summary: dict, intro: str) -> list[str]:

@@ -428,8 +428,7 @@ GAP_INTRO = (
 
 def readme_gap_section(summary: dict) -> str:
     """The README's experiment-gap block of this study (in "A real drive"), from ``results.json``."""
-    lines = ["#### Kaboli et al. 2008: the 5.5 kW experiment", ""] + experiments.section_lines(summary["experiments"], GAP_INTRO)
-    return "\n".join(lines) + "\n"
+    return experiments.readme_block("#### Kaboli et al. 2008: the 5.5 kW experiment", summary["experiments"], GAP_INTRO)
 
 
 def readme_section(summary: dict) -> str:

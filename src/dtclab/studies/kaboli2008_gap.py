@@ -12,31 +12,12 @@ controller without its computation delay (the predictive one needs it); the esti
 
 from __future__ import annotations
 
-from .experiments import GapDesign, Setting
+from .experiments import ESTIMATOR_ZERO, NONE, GapDesign, Setting, adc, dead_time, noise, threshold
 
 CONTROLLERS = ("conventional", "predictive")
 NAMES = {"conventional": "conventional", "predictive": "predictive"}
 #: The current sensor's range [A]: ±25 A, so a b-bit ADC resolves 50 A / 2^b.
 ADC_SPAN = 50.0
-
-
-def _dead(us: float, comp: bool = False) -> Setting:
-    over = {"inverter__dead_time": us * 1e-6}
-    if comp:
-        over["control__deadtime_compensation"] = True
-    return Setting("dead time", f"{us:g} µs" + (", compensated" if comp else ""), over)
-
-
-def _vth(v: float) -> Setting:
-    return Setting("threshold voltage", f"{v:g} V", {"inverter__threshold_voltage": v})
-
-
-def _adc(bits: int) -> Setting:
-    return Setting("ADC", f"{bits} bit", {"sensing__current_quantum": ADC_SPAN / 2**bits})
-
-
-def _noise(a: float) -> Setting:
-    return Setting("current noise", f"{a:g} A", {"sensing__current_noise": a})
 
 
 #: The speed loop holding the case's speed against a fan load of 10 N·m there (T* from the loop),
@@ -56,9 +37,8 @@ def _standstill(speeds) -> Setting:
 
 NO_DELAY = Setting("computation delay", "none for the conventional controller", {},
                    only={"conventional": {"control__delay": 0}})
-ESTIMATOR_ZERO = Setting("estimator start", "from zero, machine running", {"control__estimator_init": "zero"})
 #: The paper's hardware as stated, with plausible values for what it does not state.
-HARDWARE = (_dead(3), _vth(1.0), _adc(10), _noise(0.1))
+HARDWARE = (dead_time(3), threshold(1.0), adc(10, ADC_SPAN), noise(0.1))
 
 
 def design(speeds=(100.0, 1300.0)) -> GapDesign:
@@ -69,15 +49,15 @@ def design(speeds=(100.0, 1300.0)) -> GapDesign:
     return GapDesign(
         study="kaboli2008", controllers=CONTROLLERS, names=NAMES, metric="ripple_factor", quantity="δ", unit="%",
         cases=cases, experiment=experiment, level=("points", 2.0), ratio_points=5.0,
-        effects=(_dead(1), _dead(2), _dead(3), _dead(4), _dead(3, True), _vth(0.7), _vth(1.5), _adc(12), _adc(11),
-                 _adc(10), _noise(0.05), _noise(0.1), _noise(0.2), NO_DELAY, SPEED_LOOP, ESTIMATOR_ZERO,
-                 _standstill(speeds)),
-        grid={"dead time": (Setting("dead time", "none", {}), _dead(2), _dead(4)),
-              "threshold voltage": (Setting("threshold voltage", "none", {}), _vth(0.7), _vth(1.5)),
-              "ADC": (Setting("ADC", "ideal", {}), _adc(12), _adc(10)),
-              "current noise": (Setting("current noise", "none", {}), _noise(0.1), _noise(0.2))},
+        effects=(dead_time(1), dead_time(2), dead_time(3), dead_time(4), dead_time(3, True), threshold(0.7),
+                 threshold(1.5), adc(12, ADC_SPAN), adc(11, ADC_SPAN), adc(10, ADC_SPAN), noise(0.05), noise(0.1),
+                 noise(0.2), NO_DELAY, SPEED_LOOP, ESTIMATOR_ZERO, _standstill(speeds)),
+        grid={"dead time": (NONE["dead time"], dead_time(2), dead_time(4)),
+              "threshold voltage": (NONE["threshold voltage"], threshold(0.7), threshold(1.5)),
+              "ADC": (NONE["ADC"], adc(12, ADC_SPAN), adc(10, ADC_SPAN)),
+              "current noise": (NONE["current noise"], noise(0.1), noise(0.2))},
         combinations={"the paper's hardware (IGBTs, DSP A/D)": HARDWARE,
-                      "the same, dead time compensated": (_dead(3, True),) + HARDWARE[1:],
+                      "the same, dead time compensated": (dead_time(3, True),) + HARDWARE[1:],
                       "the same, in the speed loop": HARDWARE + (SPEED_LOOP,),
                       "the same, from standstill": HARDWARE + (_standstill(speeds),)},
         grid_keys={"operation__duration": 0.3},

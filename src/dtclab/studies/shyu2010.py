@@ -518,8 +518,7 @@ GAP_INTRO = (
 
 def readme_gap_section(s: dict) -> str:
     """The README's experiment-gap block of this study (in "A real drive"), from ``results.json``."""
-    lines = ["#### Shyu et al. 2010: the 0.37 kW experiment", ""] + experiments.section_lines(s["experiments"], GAP_INTRO)
-    return "\n".join(lines) + "\n"
+    return experiments.readme_block("#### Shyu et al. 2010: the 0.37 kW experiment", s["experiments"], GAP_INTRO)
 
 
 def readme_section(s: dict) -> str:

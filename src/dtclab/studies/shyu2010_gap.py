@@ -12,7 +12,7 @@ computation delay (with or without the model's compensation); the estimator from
 
 from __future__ import annotations
 
-from .experiments import GapDesign, Setting
+from .experiments import ESTIMATOR_ZERO, NONE, GapDesign, Setting, adc, dead_time, noise, threshold
 
 CONTROLLERS = ("kang_sul", "shyu")
 NAMES = {"kang_sul": "Kang–Sul", "shyu": "Shyu"}
@@ -22,32 +22,10 @@ EXPERIMENT = {"kang_sul": 0.0342, "shyu": 0.0308}
 ADC_SPAN = 10.0
 
 
-def _dead(us: float, comp: bool = False) -> Setting:
-    over = {"inverter__dead_time": us * 1e-6}
-    if comp:
-        over["control__deadtime_compensation"] = True
-    return Setting("dead time", f"{us:g} µs" + (", compensated" if comp else ""), over)
-
-
-def _vth(v: float) -> Setting:
-    return Setting("threshold voltage", f"{v:g} V", {"inverter__threshold_voltage": v})
-
-
-def _adc(bits: int) -> Setting:
-    return Setting("ADC", f"{bits} bit", {"sensing__current_quantum": ADC_SPAN / 2**bits})
-
-
-def _noise(ma: float) -> Setting:
-    return Setting("current noise", f"{ma:g} mA", {"sensing__current_noise": ma * 1e-3})
-
-
-NONE = {"dead time": Setting("dead time", "none", {}), "threshold voltage": Setting("threshold voltage", "none", {}),
-        "ADC": Setting("ADC", "ideal", {}), "current noise": Setting("current noise", "none", {})}
 DELAY = Setting("computation delay", "1 period, model-compensated", {"control__delay": 1})
 DELAY_PLAIN = Setting("computation delay", "1 period, uncompensated",
                       {"control__delay": 1, "control__delay_compensation": False})
 R_ON = Setting("on-resistance", "0.3 Ω", {"inverter__on_resistance": 0.3})
-ESTIMATOR_ZERO = Setting("estimator start", "from zero, machine running", {"control__estimator_init": "zero"})
 #: The speed loop holding 500 rpm against a fan load of 0.4 N·m at 500 rpm (T* from the loop),
 #: from the steady state; the reference of :data:`STANDSTILL`.
 LOAD = {"control__speed_control": "pi", "operation__load_model": "quadratic", "operation__load_torque": 0.4}
@@ -58,21 +36,22 @@ STANDSTILL = Setting("estimator start", "from standstill: magnetised, speed loop
                      {**LOAD, "operation__speed_rpm": 0.0, "operation__initial": "zero", "control__estimator_init": "zero",
                       "operation__magnetize": 0.1, "operation__speed_ref_rpm": 500.0, "operation__settle": 0.3})
 #: The paper's hardware as stated, with plausible values for what it does not state.
-F240 = (_dead(2), _adc(10), _noise(10), R_ON, DELAY)
+F240 = (dead_time(2), adc(10, ADC_SPAN), noise(0.01, "mA"), R_ON, DELAY)
 
 DESIGN = GapDesign(
     study="shyu2010", controllers=CONTROLLERS, names=NAMES, metric="torque_rms_error", quantity="rms ripple",
     unit="N·m", cases={"0.37 kW": CASE}, experiment={"0.37 kW": EXPERIMENT}, level=("relative", 0.10),
     ratio_points=2.0,
-    effects=(_dead(1), _dead(2), _dead(3), _dead(4), _dead(4, True), _vth(0.7), _vth(1.5), _adc(12), _adc(11), _adc(10),
-             _noise(5), _noise(10), _noise(20), R_ON, DELAY, DELAY_PLAIN, SPEED_LOOP, ESTIMATOR_ZERO, STANDSTILL),
-    grid={"dead time": (NONE["dead time"], _dead(1), _dead(2), _dead(3), _dead(4)),
-          "threshold voltage": (NONE["threshold voltage"], _vth(0.7), _vth(1.5)),
-          "ADC": (NONE["ADC"], _adc(12), _adc(10)),
-          "current noise": (NONE["current noise"], _noise(5), _noise(10), _noise(20))},
+    effects=(dead_time(1), dead_time(2), dead_time(3), dead_time(4), dead_time(4, True), threshold(0.7),
+             threshold(1.5), adc(12, ADC_SPAN), adc(11, ADC_SPAN), adc(10, ADC_SPAN), noise(0.005, "mA"),
+             noise(0.01, "mA"), noise(0.02, "mA"), R_ON, DELAY, DELAY_PLAIN, SPEED_LOOP, ESTIMATOR_ZERO, STANDSTILL),
+    grid={"dead time": (NONE["dead time"], dead_time(1), dead_time(2), dead_time(3), dead_time(4)),
+          "threshold voltage": (NONE["threshold voltage"], threshold(0.7), threshold(1.5)),
+          "ADC": (NONE["ADC"], adc(12, ADC_SPAN), adc(10, ADC_SPAN)),
+          "current noise": (NONE["current noise"], noise(0.005, "mA"), noise(0.01, "mA"), noise(0.02, "mA"))},
     combinations={"the paper's hardware (TMS320F240, MOSFETs)": F240,
                   "the same, delay uncompensated": F240[:-1] + (DELAY_PLAIN,),
-                  "the same, dead time compensated": (_dead(2, True),) + F240[1:],
+                  "the same, dead time compensated": (dead_time(2, True),) + F240[1:],
                   "the same, in the speed loop": F240 + (SPEED_LOOP,),
                   "the same, from standstill": F240 + (STANDSTILL,)},
     grid_keys={"operation__duration": 0.4},
