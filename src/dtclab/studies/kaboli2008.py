@@ -433,7 +433,7 @@ def readme_gap_section(summary: dict) -> str:
 
 def readme_section(summary: dict) -> str:
     """The README's section of this study (under its heading), generated from ``results.json``."""
-    lines = ["```bash", "dtclab reproduce kaboli2008 --out out     # ~3 s; writes out/kaboli2008/", "```", "",
+    lines = ["```bash", "dtclab reproduce kaboli2008 --out out     # ~4 s; writes out/kaboli2008/", "```", "",
              "Conventional vs predictive DTC (two current samples per period, linear extrapolation to the",
              "period's end, eq. 13 corrected) on the 5.5 kW machine, T* = 10 N·m, Ts = 133 µs, one-period",
              "delay. The paper gives no DC-link voltage and no bands; we take Vdc = 540 V (rectified 400 V mains),",

@@ -523,7 +523,7 @@ def readme_gap_section(s: dict) -> str:
 
 def readme_section(s: dict) -> str:
     """The README's section of this study (under its heading), generated from ``results.json``."""
-    lines = ["```bash", "dtclab reproduce shyu2010 --out out       # ~5 s; writes out/shyu2010/", "```", "",
+    lines = ["```bash", "dtclab reproduce shyu2010 --out out       # ~4 s; writes out/shyu2010/", "```", "",
              "Kang & Sul's minimum-ripple on-time (eq. 9, sign corrected; active vector first, then zero)",
              "against Shyu's two-step design (deadbeat on-time from eq. 17 = 0 — the printed eq. 19 has the",
              "opposite sign — placed symmetrically zero–active–zero, eq. 20). Eqs. (5)–(6) (the sign of the Rs",
