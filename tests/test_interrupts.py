@@ -184,3 +184,27 @@ def test_an_interrupt_whose_exception_was_dropped_still_ends_the_command(capsys)
             cmd.written.append("out/run")
     assert stop.value.exit_code == 130
     assert capsys.readouterr().err.strip() == "interrupted after out/run had been written whole"
+
+
+def test_an_interrupt_that_surfaces_as_a_system_error_ends_the_command(capsys):
+    """A stop signal whose handler raised while a compiled call was returning surfaces as
+    ``SystemError: CPUDispatcher(…) returned a result with an exception set`` (seen in
+    ``dtclab reproduce`` about once in twenty random SIGTERMs); with the signal recorded it is the
+    interrupt (exit 143), without one it is a real error."""
+    import typer
+
+    from dtclab.common.errors import Interrupted
+    from dtclab.edge import cli
+
+    with pytest.raises(typer.Exit) as stop:
+        with cli.guarded():
+            try:
+                signal.raise_signal(signal.SIGTERM)
+            except Interrupted:
+                pass
+            raise SystemError("CPUDispatcher(<function gauss_nodes>) returned a result with an exception set")
+    assert stop.value.exit_code == 143
+    assert "interrupted" in capsys.readouterr().err
+    with pytest.raises(SystemError):
+        with cli.guarded():
+            raise SystemError("not an interrupt")

@@ -1,4 +1,4 @@
-"""Dead-time and threshold-voltage compensation of the voltage-model flux estimator.
+"""Dead-time and threshold-voltage compensation: the flux estimator's, and the model controllers' predictions.
 
 The estimator integrates what the DSP knows — its own commands and the measured Vdc — so the
 inverter's dead time and device drops (:mod:`dtclab.model.converter`) corrupt it as in a real
@@ -11,6 +11,12 @@ cost, from the same conventions and the measured currents:
   the two current samples that bound the interval;
 * the threshold voltage costs ``−2/3 v_th Σ_x a^x ∫ sign(i_x) dt`` over the interval, with the
   same straight-line current (whose sign integral is exact: it changes sign at most once).
+
+The same errors, expected for plans still to run, correct the model-based controllers'
+predictions (issue #11, part 2): :func:`flight_error` — the plan in flight over the rest of its
+period, with the current on the straight line from the sample to the model's prediction at the
+period's end — and :func:`plan_error` — a plan about to be issued, from the state it starts in,
+at one current (the duty-ratio on-times, DTC-SVM's and deadbeat's volt-second references).
 
 Not compensated: a leg that changes again while still blanked (its error is counted twice), the
 current between the samples other than by the straight line.

@@ -147,8 +147,9 @@ def torque_first(v_db: complex, g: complex, c: float, vdc: float, ts: float) -> 
 @numba.njit(cache=True)
 def deadbeat_volt_seconds(cp, cs, ps0: complex, pr0: complex, torque_ref: float, flux_ref: float, vdc: float):
     """Volt-seconds [V·s] of the deadbeat solution from the state at the start of the applied
-    period for the references ``torque_ref`` [N·m] and ``flux_ref`` [Wb], whether the voltage (or the flux) limited it, and the model's end state under the
-    modulated sequence (known to second order in the last Newton step, ~1e-12): ``(V, saturated, ψ_s1, ψ_r1)``.
+    period for the references ``torque_ref`` [N·m] and ``flux_ref`` [Wb], whether the voltage (or
+    the flux) limited it, and the model's end state under the modulated sequence (known to second
+    order in the last Newton step, ~1e-12): ``(V, saturated, ψ_s1, ψ_r1)``.
 
     Newton stops when the residual is below 1e-13 (relative) or after a step below 1e-4 of the
     hexagon's radius ``2/3 Vdc Ts``: the residual left is of the order of the step squared (measured

@@ -74,7 +74,8 @@ def _best_step(cp, cs, fs: complex, fr: complex, sw: int, torque_ref: float, flu
 @numba.njit(cache=True)
 def mptc_search(cp, cs, ps0: complex, pr0: complex, sw0: int, torque_ref: float, flux_ref: float, vdc: float):
     """Cheapest vector sequence over ``cp.horizon`` periods from ``(ψ_s0, ψ_r0)`` and switching
-    state ``sw0`` for the references ``torque_ref`` [N·m], ``flux_ref`` [Wb]: returns ``(first vector, its horizon cost)``; the sequence is left in ``cs.mp_seq``."""
+    state ``sw0`` for the references ``torque_ref`` [N·m], ``flux_ref`` [Wb]: returns ``(first vector,
+    its horizon cost)``; the sequence is left in ``cs.mp_seq``."""
     n = cp.horizon
     fs, fr = free_response(cs, ps0, pr0)
     best, v1, s, r, sw = _best_step(cp, cs, fs, fr, sw0, torque_ref, flux_ref, vdc)

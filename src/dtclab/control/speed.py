@@ -17,10 +17,10 @@ the pull-out torque at the period's stator-flux reference ψ* (the samples' ``fl
 with field weakening), ``T_po(ψ) = (3/4) pp Lm² ψ² / (σ Ls² Lr)`` (:mod:`dtclab.model.steady`:
 no steady state holds a larger torque at that stator flux), of the controller's model; 80 % keeps
 the drive on the stable, small-slip side. (The 0.37 kW preset's rated 2.5 N·m is above its
-pull-out torque of 1.29 N·m at 0.5717 Wb.) T*_n is held until the next update; during the pre-magnetisation
-T* is zero and the integrator is held. With ``operation.initial = "steady"`` the integrator starts
-at ``operation.torque_ref`` (the torque of the steady state the run starts from: a bumpless start),
-else at zero.
+pull-out torque of 1.29 N·m at 0.5717 Wb.) T*_n is held until the next update; during the
+pre-magnetisation T* is zero and the integrator is held. With ``operation.initial = "steady"`` the
+integrator starts at ``operation.torque_ref`` (the torque of the steady state the run starts from:
+a bumpless start), else at zero.
 
 **Default gains** (``control.speed_kp``, ``control.speed_ki`` not given), from the machine's
 inertia J and a stated bandwidth ω_c (``control.speed_bandwidth`` [rad/s], default ``0.1/T_sp``:

@@ -19,8 +19,9 @@ a running machine) and holds while the modulator is saturated (conditional integ
 wind-up). With ``control.deadtime_compensation`` the modulator is given ``V_k − ΔV``, ΔV the
 volt-second error the inverter is expected to add to the centred sequence of ``V_k``
 (:func:`~dtclab.control.compensation.plan_error`: each leg's two edges and the threshold drops at
-the predicted current), so that the inverter applies ``V_k`` to first order. The model enters through ``R̂s`` and, for ``delay = 1``, the prediction through the plan
-in flight; the default gains use the machine's nominal parameters (:func:`default_torque_pi`).
+the predicted current), so that the inverter applies ``V_k`` to first order. The model enters
+through ``R̂s`` and, for ``delay = 1``, the prediction through the plan in flight; the default gains
+use the machine's nominal parameters (:func:`default_torque_pi`).
 """
 
 from __future__ import annotations

@@ -118,7 +118,11 @@ def guarded(interrupted: Callable[[Interrupted], str] = _nothing_written) -> Ite
             stops.check()
         except (DtclabInputError, DtclabRunError) as exc:
             fail(exc)
-        except KeyboardInterrupt as exc:  # Interrupted, or a SIGINT before the handlers were in place
+        except (KeyboardInterrupt, SystemError) as exc:  # Interrupted, or a SIGINT before the handlers were in place
+            if isinstance(exc, SystemError):  # a stop signal's exception set while a compiled call returned
+                if not stops.pending:  # ("… returned a result with an exception set"): the signal is recorded
+                    raise
+                exc = Interrupted(stops.pending[0])
             stop = exc if isinstance(exc, Interrupted) else Interrupted(signal.SIGINT)
             stop.written.extend(p for p in written if p not in stop.written)
             _err.print(interrupted(stop), soft_wrap=True)

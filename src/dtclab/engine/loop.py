@@ -317,7 +317,6 @@ def _periods(step, k_start: int, k_end: int, m, mech, sens, inv, vdc: float, ts:
     phi_ts, gain, md = speed_cache(m, mech, p.omega_m, ts)
     dcache = dead_time_cache(m, md, inv, ts)
     outer = drive[0].enabled != 0 or drive[4].enabled != 0
-    flux_logged = drive[4].enabled != 0
     load_times, load_settings = drive[5]
     i_ref = 0
     for k in range(k_start, k_end):
@@ -348,8 +347,7 @@ def _periods(step, k_start: int, k_end: int, m, mech, sens, inv, vdc: float, ts:
                 fault = _plan_fault(plans[k + 1], ts, check_width)
                 if fault != 0:
                     return k, fault
-        if flux_logged:
-            log[k].flux_ref = smp.flux_ref
+        log[k].flux_ref = smp.flux_ref
         if check_width > 0:
             r = log[k]
             r.t = k * ts + smp.t[smp.n - 1]

@@ -336,12 +336,10 @@ def _changes(times: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndar
 def _given_references(run: _Run):
     """The references the controller was given: the torque schedule ``(times [s], values [N·m])`` —
     the speed loop's T* per period from the log when it runs — and the flux reference, a constant
-    [Wb] or, with field weakening, the log's ``(times, values)`` per period; fills the log's
-    ``flux_ref`` when it is constant."""
+    [Wb] or, with field weakening, the log's ``(times, values)`` per period."""
+    flux = run.sc.flux_ref
     if run.drive[4].enabled:
         flux = _changes(run.ts * np.arange(run.n), run.log["flux_ref"].copy())
-    else:
-        run.log["flux_ref"] = flux = run.sc.flux_ref
     if run.drive[0].enabled:
         return (*_changes(run.ts * np.arange(run.n), run.log["torque_ref"].copy()), flux)
     return run.ref_times, run.ref_values, flux

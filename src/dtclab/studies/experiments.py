@@ -232,7 +232,8 @@ def summarize(design: GapDesign, batch: Batch) -> dict:
                  for name, ss in design.combinations.items()]
         entry = {"experiment": exp, "experiment_improvement": _improvement(exp, design), "baseline": base,
                  "effects": effects, "grid": grid, "combinations": named, "grid_summary": _grid_summary(design, grid)}
-        entry["span"] = {c: [min(p["values"][c] for p in _all_points(entry)), max(p["values"][c] for p in _all_points(entry))]
+        every = _all_points(entry)
+        entry["span"] = {c: [min(p["values"][c] for p in every), max(p["values"][c] for p in every)]
                          for c in design.controllers}
         out["cases"][case] = entry
     return out
@@ -278,9 +279,9 @@ def effects_table(summary: dict) -> str:
     for case in cases:
         header += [f"{case}: {n}" for n in names] + [f"{case}: improvement"]
     first = summary["cases"][cases[0]]
-    rows = [["experiment (paper)", ""] + sum((_row_values(summary, {"values": summary["cases"][c]["experiment"],
-                                                                     "improvement": summary["cases"][c]["experiment_improvement"]})
-                                             for c in cases), [])]
+    paper = [{"values": summary["cases"][c]["experiment"], "improvement": summary["cases"][c]["experiment_improvement"]}
+             for c in cases]
+    rows = [["experiment (paper)", ""] + sum((_row_values(summary, p) for p in paper), [])]
     rows.append(["none (the study's simulation)", ""] + sum((_row_values(summary, summary["cases"][c]["baseline"])
                                                               for c in cases), []))
     for i, e in enumerate(first["effects"]):
