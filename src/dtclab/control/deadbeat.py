@@ -50,15 +50,15 @@ import numba
 import numpy as np
 
 from ..model.inverter import vector_voltage
-from .modulation import svm_times
+from .modulation import svm_times, write_compensated
 from .plan import write_symmetric
-from .compensation import next_plan_start, plan_error
 from .prediction import (
     centred_end,
     centred_matrices,
     centred_sensitivity,
     free_response,
     issue_forced,
+    sequence_end,
     state_at_apply,
 )
 from .svm import log_modulated
@@ -196,8 +196,7 @@ def deadbeat_volt_seconds(cp, cs, ps0: complex, pr0: complex, torque_ref: float,
             c = torque_ref / kt - (psf * np.conj(r)).imag
             vs = torque_first(vs, g, c, vdc, ts)
     a, ta, b, tb, _ = svm_times(vs, vdc, ts)
-    s1, r1 = centred_end(cs, centred_matrices(cp, cs, ta, tb), ps0, pr0, vector_voltage(a, vdc),
-                         vector_voltage(b, vdc))
+    s1, r1 = sequence_end(cp, cs, ps0, pr0, a, ta, b, tb, vdc)
     return vs, not ok, s1, r1
 
 
@@ -212,11 +211,8 @@ def deadbeat_step(cp, cs, k: int, torque_ref: float, smp, vdc: float, omega_m: f
     a, ta, b, tb, sat = svm_times(vs, vdc, ts)
     write_symmetric(plan_out, ts, a, ta, b, tb)
     if cp.deadtime_compensation == 1:  # command what the inverter will turn into vs (as DTC-SVM)
-        a, ta, b, tb, sat = svm_times(vs - plan_error(plan_out, next_plan_start(cp, cs, plan_cur), vdc, ts,
-                                                      cp.dead_time, cp.v_th, i0), vdc, ts)
-        write_symmetric(plan_out, ts, a, ta, b, tb)
-        s1, r1 = centred_end(cs, centred_matrices(cp, cs, ta, tb), ps0, pr0, vector_voltage(a, vdc),
-                             vector_voltage(b, vdc))
+        a, ta, b, tb, sat = write_compensated(cp, cs, plan_out, plan_cur, vs, vdc, i0)
+        s1, r1 = sequence_end(cp, cs, ps0, pr0, a, ta, b, tb, vdc)
     fs, fr = free_response(cs, ps0, pr0)
     issue_forced(cs, s1 - fs, r1 - fr)
     log_modulated(log_row, cp, k, smp, torque_ref, psi, ps0, t0, vs, a, ta + tb, limited or sat, i0)

@@ -121,6 +121,28 @@ def eq22_mean_square(s1: float, s0: float, tsp: float) -> float:
     return tsp * tsp * s1 * s1 * s0 * s0 / (12.0 * den * den)
 
 
+@numba.njit(cache=True)
+def _through_flight(cp, cs, plan_cur, psi_s0: complex, psi_r0: complex, t1: float, i1: complex, vdc: float):
+    """The predicted ``(ψ_s, i_s)`` at the start of the applied period with the plan in flight's
+    expected volt-second error added to ψ_s (:func:`~dtclab.control.compensation.flight_error`)."""
+    i0 = stator_current(cp.model, psi_s0, psi_r0)
+    psi_s0 += flight_error(cs, plan_cur, vdc, t1, cp.ts, cp.dead_time, cp.v_th, i1, i0)
+    return psi_s0, stator_current(cp.model, psi_s0, psi_r0)
+
+
+@numba.njit(cache=True)
+def _designed_error(cp, cs, plan_out, plan_cur, vec: int, psi_r0: complex, i0: complex, vdc: float) -> float:
+    """The torque change [N·m] the inverter's expected volt-second error ΔV of the plan being designed
+    (its pattern with the active vector ``vec``) causes: ``k_T Im(ΔV conj ψ_r)``. ``plan_out`` holds
+    the pattern until the plan is written."""
+    if cp.kind == KANG_SUL:
+        write_plan(plan_out, cp.ts, vec, 0.5 * cp.ts, 0, 0.0, 0)
+    else:
+        write_plan(plan_out, cp.ts, 0, 0.25 * cp.ts, vec, 0.5 * cp.ts, 0)
+    dv = plan_error(plan_out, next_plan_start(cp, cs, plan_cur), vdc, cp.ts, cp.dead_time, cp.v_th, i0)
+    return cp.model.kt * (dv * np.conj(psi_r0)).imag
+
+
 @numba.njit(cache=True, inline="always")
 def duty_step(cp, cs, k: int, torque_ref: float, smp, vdc: float, omega_m: float,
               plan_prev, plan_cur, plan_out, log_row) -> None:
@@ -135,9 +157,7 @@ def duty_step(cp, cs, k: int, torque_ref: float, smp, vdc: float, omega_m: float
     if cp.delay == 1 and cp.delay_compensation == 1:
         psi_s0, psi_r0 = model_advance(cp.model, omega_e, psi, psi_r, plan_cur, smp.t[0], vdc)
         if cp.deadtime_compensation == 1:  # through the plan in flight as the inverter applies it
-            i0 = stator_current(cp.model, psi_s0, psi_r0)
-            psi_s0 += flight_error(cs, plan_cur, vdc, smp.t[0], ts, cp.dead_time, cp.v_th, i1, i0)
-            i0 = stator_current(cp.model, psi_s0, psi_r0)
+            psi_s0, i0 = _through_flight(cp, cs, plan_cur, psi_s0, psi_r0, smp.t[0], i1, vdc)
     else:
         psi_s0, psi_r0 = psi, psi_r
     t0 = cp.model.kt * (psi_s0 * np.conj(psi_r0)).imag
@@ -152,12 +172,7 @@ def duty_step(cp, cs, k: int, torque_ref: float, smp, vdc: float, omega_m: float
     s1, s0 = torque_slopes(cp.model, omega_e, psi_s0, psi_r0, vector_voltage(vec, vdc))
     e0 = t0 - torque_ref
     if cp.deadtime_compensation == 1:  # the period's expected volt-second error moves the torque by k_T Im(ΔV ψ_r*)
-        if cp.kind == KANG_SUL:
-            write_plan(plan_out, ts, vec, 0.5 * ts, 0, 0.0, 0)
-        else:
-            write_plan(plan_out, ts, 0, 0.25 * ts, vec, 0.5 * ts, 0)
-        dv = plan_error(plan_out, next_plan_start(cp, cs, plan_cur), vdc, ts, cp.dead_time, cp.v_th, i0)
-        e0 += cp.model.kt * (dv * np.conj(psi_r0)).imag
+        e0 += _designed_error(cp, cs, plan_out, plan_cur, vec, psi_r0, i0, vdc)
     if cp.kind == KANG_SUL:
         t_on, sat = kang_sul_on_time(e0, s1, s0, ts, forward)
         write_plan(plan_out, ts, vec, t_on, 0, 0.0, 0)

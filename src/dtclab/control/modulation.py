@@ -27,6 +27,7 @@ from __future__ import annotations
 import numba
 
 from ..model.inverter import sector, vector_voltage
+from .compensation import next_plan_start, plan_error
 from .plan import write_symmetric
 
 #: e^{−jπ/6}: rotating a vector by −30° turns the DTC sectors (centred on u_k) into modulation sectors.
@@ -72,6 +73,18 @@ def write_svm(plan, vs: complex, vdc: float, ts: float) -> bool:
     a, ta, b, tb, sat = svm_times(vs, vdc, ts)
     write_symmetric(plan, ts, a, ta, b, tb)
     return sat
+
+
+@numba.njit(cache=True)
+def write_compensated(cp, cs, plan_out, plan_cur, vs: complex, vdc: float, i_s: complex):
+    """Modulate ``vs − ΔV`` [V·s] into ``plan_out``, ΔV the volt-second error the inverter is expected
+    to add to the sequence already in ``plan_out`` (the one of ``vs``) at the current ``i_s`` [A]
+    (:func:`~dtclab.control.compensation.plan_error`): returns ``svm_times`` of what is commanded.
+    A call, not inlined (the dead-time compensation of DTC-SVM and deadbeat)."""
+    dv = plan_error(plan_out, next_plan_start(cp, cs, plan_cur), vdc, cp.ts, cp.dead_time, cp.v_th, i_s)
+    a, ta, b, tb, sat = svm_times(vs - dv, vdc, cp.ts)
+    write_symmetric(plan_out, cp.ts, a, ta, b, tb)
+    return a, ta, b, tb, sat
 
 
 @numba.njit(cache=True)

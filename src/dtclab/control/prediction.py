@@ -129,6 +129,14 @@ def centred_end(cs, mats, psi_s: complex, psi_r: complex, ua: complex, ub: compl
     return psi_s, psi_r
 
 
+@numba.njit(cache=True)
+def sequence_end(cp, cs, psi_s: complex, psi_r: complex, a: int, ta: float, b: int, tb: float, vdc: float):
+    """Model state [Wb] at the end of the centred sequence of vectors ``a``, ``b`` with on-times
+    ``ta``, ``tb`` [s] from ``(ψ_s, ψ_r)`` (a call: :func:`centred_end` of :func:`centred_matrices`)."""
+    return centred_end(cs, centred_matrices(cp, cs, ta, tb), psi_s, psi_r, vector_voltage(a, vdc),
+                       vector_voltage(b, vdc))
+
+
 @numba.njit(cache=True, inline="always")
 def centred_sensitivity(mats, ua: complex, ub: complex):
     """``(∂ψ_s/∂ta, ∂ψ_r/∂ta, ∂ψ_s/∂tb, ∂ψ_r/∂tb)`` of the end state of the centred sequence [Wb/s].

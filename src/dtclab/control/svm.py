@@ -36,9 +36,8 @@ from ..model.inverter import vector_voltage
 from ..model.machine import MachineParams
 from .estimators import torque_estimate
 from .hysteresis import log_decision
-from .modulation import svm_times
+from .modulation import svm_times, write_compensated
 from .plan import write_symmetric
-from .compensation import next_plan_start, plan_error
 from .prediction import centred_end, centred_matrices, issue_forced, state_at_apply
 
 
@@ -91,9 +90,7 @@ def svm_step(cp, cs, k: int, torque_ref: float, smp, vdc: float, omega_m: float,
     a, ta, b, tb, sat = svm_times(vs, vdc, ts)
     write_symmetric(plan_out, ts, a, ta, b, tb)
     if cp.deadtime_compensation == 1:  # command what the inverter will turn into vs
-        a, ta, b, tb, sat = svm_times(vs - plan_error(plan_out, next_plan_start(cp, cs, plan_cur), vdc, ts,
-                                                      cp.dead_time, cp.v_th, i0), vdc, ts)
-        write_symmetric(plan_out, ts, a, ta, b, tb)
+        a, ta, b, tb, sat = write_compensated(cp, cs, plan_out, plan_cur, vs, vdc, i0)
     if cp.delay == 1 and cp.delay_compensation == 1:  # the next decision predicts through this plan
         c_s, c_r = centred_end(cs, centred_matrices(cp, cs, ta, tb), 0j, 0j, vector_voltage(a, vdc),
                                vector_voltage(b, vdc))

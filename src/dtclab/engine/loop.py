@@ -62,33 +62,43 @@ def _advance(m, mech, p, seg, t0: float, h: float, state: int, u: complex, vdc: 
     (:func:`dead_time_cache`). With mechanics, a load step staged in ``p`` (:func:`stage_loads`)
     inside the interval splits it at its exact time (one within 1e-6 Ts of an end acts at that end)."""
     if mech.enabled:
-        tol = 1e-6 * ts
-        i = p.load_i
-        while i < p.load_n and p.load_t[i] < t0 + h - tol:
-            if p.load_t[i] > t0 + tol:  # inside: the piece before it, under the old setting
-                h1 = p.load_t[i] - t0
-                new_s, new_r, w_end, omega_e = advance_coupled(m, mech, p.psi_s, p.psi_r, p.omega_m, u, h1, p.load)
-                p.omega_m = w_end
-                _record(p, seg, t0, h1, state, u, vdc, omega_e, new_s, new_r)
-                t0 += h1
-                h -= h1
-            p.load = p.load_v[i]
-            i += 1
-        p.load_i = i
-        new_s, new_r, w_end, omega_e = advance_coupled(m, mech, p.psi_s, p.psi_r, p.omega_m, u, h, p.load)
-        p.omega_m = w_end
+        _advance_shaft(m, mech, p, seg, t0, h, state, u, vdc, ts)
+        return
+    if h == ts:
+        phi = phi_ts
+    elif h == dcache[0]:
+        phi = dcache[1]
+    elif h == dcache[2]:
+        phi = dcache[3]
     else:
-        omega_e = mech.pp * p.omega_m
-        if h == ts:
-            phi = phi_ts
-        elif h == dcache[0]:
-            phi = dcache[1]
-        elif h == dcache[2]:
-            phi = dcache[3]
-        else:
-            phi = transition_from(m, md, h)
-        new_s, new_r = step(p.psi_s, p.psi_r, u, phi, gain)
-    _record(p, seg, t0, h, state, u, vdc, omega_e, new_s, new_r)
+        phi = transition_from(m, md, h)
+    new_s, new_r = step(p.psi_s, p.psi_r, u, phi, gain)
+    _record(p, seg, t0, h, state, u, vdc, mech.pp * p.omega_m, new_s, new_r)
+
+
+@numba.njit(cache=True)
+def _advance_shaft(m, mech, p, seg, t0: float, h: float, state: int, u: complex, vdc: float, ts: float) -> None:
+    """:func:`_advance` with mechanics (a call, not inlined: it keeps the compiled loop small): the
+    interval split at the staged load steps inside it, each piece advanced with the shaft and recorded."""
+    tol = 1e-6 * ts
+    while True:
+        i = p.load_i
+        h1 = h
+        if i < p.load_n and p.load_t[i] < t0 + h - tol:
+            if p.load_t[i] <= t0 + tol:  # at the start: the new setting from here
+                p.load = p.load_v[i]
+                p.load_i = i + 1
+                continue
+            h1 = p.load_t[i] - t0  # inside: the piece before it, under the old setting
+        new_s, new_r, w_end, omega_e = advance_coupled(m, mech, p.psi_s, p.psi_r, p.omega_m, u, h1, p.load)
+        p.omega_m = w_end
+        _record(p, seg, t0, h1, state, u, vdc, omega_e, new_s, new_r)
+        if h1 == h:
+            return
+        t0 += h1
+        h -= h1
+        p.load = p.load_v[i]
+        p.load_i = i + 1
 
 
 @numba.njit(cache=True)
@@ -278,16 +288,16 @@ def _plan_fault(plan, ts: float, width: int) -> int:
 RUNAWAY = 5
 
 
-@numba.njit(cache=True, inline="always")
-def _references(k: int, t_ref: float, drive, smp, vdc: float) -> float:
+@numba.njit(cache=True)
+def _references(k: int, t_ref: float, sp, sst, speed_periods, speed_values, fw, smp, vdc: float) -> float:
     """The outer loops of period k, run after its samples: the field-weakening flux reference
     (written into ``smp.flux_ref``, :mod:`dtclab.control.fieldweakening`) and the speed loop's T*
-    (:mod:`dtclab.control.speed`), which replaces the scheduled ``t_ref``; returns T* [N·m]."""
-    sp, speed_periods, speed_values, sstate, fw, _ = drive
+    (:mod:`dtclab.control.speed`, state record ``sst``), which replaces the scheduled ``t_ref``;
+    returns T* [N·m]. A call, not inlined: only runs with an outer loop on."""
     if fw.enabled:
         smp.flux_ref = flux_reference(fw, vdc, smp.omega_m)
     if sp.enabled:
-        t_ref = speed_torque_ref(sp, sstate[0], k, speed_periods, speed_values, smp.omega_m, smp.flux_ref)
+        t_ref = speed_torque_ref(sp, sst, k, speed_periods, speed_values, smp.omega_m, smp.flux_ref)
     return t_ref
 
 
@@ -316,8 +326,10 @@ def _periods(step, k_start: int, k_end: int, m, mech, sens, inv, vdc: float, ts:
     smp = samples[0]
     phi_ts, gain, md = speed_cache(m, mech, p.omega_m, ts)
     dcache = dead_time_cache(m, md, inv, ts)
-    outer = drive[0].enabled != 0 or drive[4].enabled != 0
-    load_times, load_settings = drive[5]
+    sp, speed_periods, speed_values, sstate, fw, loads = drive
+    sst = sstate[0]
+    outer = sp.enabled != 0 or fw.enabled != 0
+    load_times, load_settings = loads
     i_ref = 0
     for k in range(k_start, k_end):
         while i_ref + 1 < ref_periods.shape[0] and ref_periods[i_ref + 1] <= k:
@@ -328,7 +340,7 @@ def _periods(step, k_start: int, k_end: int, m, mech, sens, inv, vdc: float, ts:
             for j in range(smp.n):
                 take_sample(m, sens, p, smp, j)
             if outer:
-                t_ref = _references(k, t_ref, drive, smp, vdc)
+                t_ref = _references(k, t_ref, sp, sst, speed_periods, speed_values, fw, smp, vdc)
             step(cp, cs, k, t_ref, smp, vdc, smp.omega_m, prev, plans[k], plans[k], log[k])
             if check_width > 0:
                 fault = _plan_fault(plans[k], ts, check_width)
@@ -341,7 +353,7 @@ def _periods(step, k_start: int, k_end: int, m, mech, sens, inv, vdc: float, ts:
             return k, RUNAWAY
         if delay == 1:
             if outer:
-                t_ref = _references(k, t_ref, drive, smp, vdc)
+                t_ref = _references(k, t_ref, sp, sst, speed_periods, speed_values, fw, smp, vdc)
             step(cp, cs, k, t_ref, smp, vdc, smp.omega_m, prev, plans[k], plans[k + 1], log[k])
             if check_width > 0:
                 fault = _plan_fault(plans[k + 1], ts, check_width)
@@ -383,7 +395,8 @@ def run_user(step, k_start: int, k_end: int, m, mech, sens, inv, vdc: float, ts:
 @numba.njit(cache=True)
 def references_at(k: int, t_ref: float, drive, samples, vdc: float) -> float:
     """:func:`_references` on a samples array (for the Python loop of user controllers)."""
-    return _references(k, t_ref, drive, samples[0], vdc)
+    sp, speed_periods, speed_values, sstate, fw, _ = drive
+    return _references(k, t_ref, sp, sstate[0], speed_periods, speed_values, fw, samples[0], vdc)
 
 
 @numba.njit(cache=True)
