@@ -28,7 +28,7 @@ from markdown_it import MarkdownIt  # noqa: E402
 
 from .. import __version__  # noqa: E402
 from ..common.errors import DtclabInputError  # noqa: E402
-from ..engine.metrics import METRIC_KEYS  # noqa: E402
+from ..engine.metrics import METRIC_KEYS, METRIC_UNITS  # noqa: E402
 from ..common.outdir import atomic_file  # noqa: E402
 from ..figures.heatmaps import Heatmaps  # noqa: E402
 from ..figures.panels import fixed_slice  # noqa: E402
@@ -38,9 +38,6 @@ from ..figures.sweeptable import SweepTable  # noqa: E402
 from ..input.sweepspec import check_report  # noqa: E402
 from .explorer import EXPLORER_MARK, explorer_head, explorer_html  # noqa: E402
 
-UNITS = {"ripple_factor": "–", "torque_mean": "N·m", "torque_rms_error": "N·m", "torque_std": "N·m",
-         "torque_bias": "N·m", "flux_mean": "Wb", "flux_rms_error": "Wb", "current_rms": "A",
-         "current_ripple_rms": "A", "current_thd": "–", "switching_frequency_hz": "Hz", "stator_frequency_hz": "Hz"}
 #: Most points a sweep report lists in its table (all are plotted).
 TABLE_ROWS = 500
 #: A sweep.toml larger than this [bytes] is not parsed whole for its [report] table.
@@ -120,7 +117,7 @@ def _page(title: str, kind: str, body: str) -> str:
 
 def _run_body(d: Path) -> str:
     metrics = json.loads((d / "metrics.json").read_text(encoding="utf-8"))
-    rows = [[k, metrics.get(k), UNITS.get(k, "")] for k in METRIC_KEYS if k in metrics]
+    rows = [[k, metrics.get(k), METRIC_UNITS.get(k, "")] for k in METRIC_KEYS if k in metrics]
     parts = ["<h2>Metrics</h2>", _table(["metric", "value", "unit"], rows)]
     if (d / "tune.json").is_file():  # a `dtclab tune` directory: the tuned run and its search
         t = json.loads((d / "tune.json").read_text(encoding="utf-8"))
@@ -227,7 +224,7 @@ def _sweep_sections(d: Path, table, swept: list, progress: Optional[ReportProgre
     step(f"reading {table.num_rows:,} points")
     parts = [f"<p>{table.num_rows} points; swept keys: {html.escape(', '.join(swept))}.</p>"]
     if table.num_rows:
-        sweep = SweepTable.from_arrow(table, swept, metrics, UNITS)
+        sweep = SweepTable.from_arrow(table, swept, metrics, METRIC_UNITS)
         spec = _report_table(d)
         try:
             layout = sweep_layout(sweep, spec)
@@ -249,7 +246,7 @@ def _sweep_sections(d: Path, table, swept: list, progress: Optional[ReportProgre
             if heat is not None:
                 figures.append(_img(_palette_png(heat.fig), f"{heat.title} — {heat.caption}"))
             opened = " open" if i == 0 else ""
-            parts.append(f"<details{opened}><summary>{html.escape(metric)} [{html.escape(UNITS.get(metric, ''))}]"
+            parts.append(f"<details{opened}><summary>{html.escape(metric)} [{html.escape(METRIC_UNITS.get(metric, ''))}]"
                          f"</summary>{''.join(figures)}</details>")
         plt.close(multiples.fig)
         if maps is not None:

@@ -17,6 +17,8 @@ key                        definition
 ``current_ripple_rms``     phase rms of ``i_s − i_1`` [A], see below
 ``current_thd``            ``sqrt(mean(|i_s − i_1|²)) / |I_1|`` [-]
 ``switching_frequency_hz`` average device switching frequency: leg commutations / (6 · window) [Hz]
+``switching_loss_w``       inverter switching loss: Σ e_sw·|i_x|·Vdc over the leg commutations / window
+                           [W] (device model and default ``inverter.e_sw``: :mod:`dtclab.model.losses`)
 ``stator_frequency_hz``    ω₁/2π, the mean angular speed of the stator flux [Hz]
 =========================  ========================================================================
 
@@ -38,6 +40,7 @@ import math
 import numba
 import numpy as np
 
+from ..model.losses import switching_energy
 from .trajectory import GAUSS_W, GAUSS_X, gauss_nodes
 
 _POPCOUNT = np.array([0, 1, 1, 2, 1, 2, 2, 3], dtype=np.int64)
@@ -54,8 +57,15 @@ METRIC_KEYS = (
     "current_ripple_rms",
     "current_thd",
     "switching_frequency_hz",
+    "switching_loss_w",
     "stator_frequency_hz",
 )
+
+#: Unit of each metric ("–": none).
+METRIC_UNITS = {"ripple_factor": "–", "torque_mean": "N·m", "torque_rms_error": "N·m", "torque_std": "N·m",
+                "torque_bias": "N·m", "flux_mean": "Wb", "flux_rms_error": "Wb", "current_rms": "A",
+                "current_ripple_rms": "A", "current_thd": "–", "switching_frequency_hz": "Hz",
+                "switching_loss_w": "W", "stator_frequency_hz": "Hz"}
 
 
 @numba.njit(cache=True)
@@ -150,7 +160,8 @@ def window_moments(t, w, torque, torque_ref, i_s, flux, flux_ref: float, omega1:
 
 def metrics_from_samples(t: np.ndarray, w: np.ndarray, torque: np.ndarray, torque_ref: np.ndarray,
                          i_s: np.ndarray, psi_s: np.ndarray, flux_ref: float, commutations: int,
-                         window: float, phase_stride: int = 1, flux: "np.ndarray | None" = None) -> dict:
+                         window: float, phase_stride: int = 1, flux: "np.ndarray | None" = None,
+                         switching_energy_j: "float | None" = None) -> dict:
     """The metric table from quadrature nodes of any waveform (simulated or analytic).
 
     Parameters
@@ -171,6 +182,9 @@ def metrics_from_samples(t: np.ndarray, w: np.ndarray, torque: np.ndarray, torqu
         Use every n-th node to fit the flux phase (ω₁).
     flux : ndarray, optional
         |ψ_s| at the nodes, if already known [Wb].
+    switching_energy_j : float, optional
+        Switching energy of the commutations inside the window [J] (``switching_loss_w`` is None
+        without it).
     """
     omega1 = mean_angular_speed(t, psi_s, w, phase_stride)
     (t_mean, ref_mean, var_t, mse_t, f_mean, mse_f, mean_i2, i1, mse_r) = window_moments(
@@ -188,6 +202,7 @@ def metrics_from_samples(t: np.ndarray, w: np.ndarray, torque: np.ndarray, torqu
         "current_ripple_rms": ripple / math.sqrt(2.0),
         "current_thd": ripple / abs(i1) if abs(i1) > 0.0 else None,
         "switching_frequency_hz": commutations / (6.0 * window),
+        "switching_loss_w": None if switching_energy_j is None else switching_energy_j / window,
         "stator_frequency_hz": omega1 / (2.0 * math.pi),
     }
 
@@ -216,7 +231,7 @@ def reference_at(ref_times, ref_values, t):
 
 
 def compute_metrics(m, seg: np.ndarray, t_a: float, t_b: float, flux_ref: float, ref_times: np.ndarray,
-                    ref_values: np.ndarray) -> dict:
+                    ref_values: np.ndarray, e_sw: float) -> dict:
     """All metrics of the module table over ``[t_a, t_b]`` of a recorded run.
 
     Parameters
@@ -231,9 +246,12 @@ def compute_metrics(m, seg: np.ndarray, t_a: float, t_b: float, flux_ref: float,
         ψ* [Wb].
     ref_times, ref_values : ndarray
         Piecewise-constant torque reference: value ``ref_values[i]`` from ``ref_times[i]`` [s, N·m].
+    e_sw : float
+        Switching energy per commutation per ampere and volt [J/(A·V)] (``inverter.e_sw``).
     """
     t, w, psi_s, flux, torque, i_s = gauss_nodes(m, seg, t_a, t_b, GAUSS_X, GAUSS_W)
     t_ref = reference_at(ref_times, ref_values, t)
     comm = window_commutations(seg, t_a, t_b)
     # one phase sample per sub-interval (they are at most about 0.25 rad of rotation long)
-    return metrics_from_samples(t, w, torque, t_ref, i_s, psi_s, flux_ref, comm, t_b - t_a, GAUSS_X.size, flux)
+    return metrics_from_samples(t, w, torque, t_ref, i_s, psi_s, flux_ref, comm, t_b - t_a, GAUSS_X.size, flux,
+                                switching_energy(m, seg, t_a, t_b, e_sw))

@@ -207,7 +207,7 @@ def simulate(scenario: "Scenario | dict | str | None" = None, controller: Option
         _run_python(run, controller, progress)
     seg = run.seg[: run.pst[0]["n_segments"]]
     metrics = compute_metrics(run.m, seg, sc.operation.settle, sc.operation.duration, sc.flux_ref,
-                              run.ref_times, run.ref_values)
+                              run.ref_times, run.ref_values, sc.inverter.e_sw)
     dense = None
     if sc.output.dt > 0:
         dense = dense_output(run.m, seg, sc.output_start, sc.operation.duration, sc.output.dt)

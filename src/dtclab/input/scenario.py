@@ -22,6 +22,7 @@ import tomli_w
 from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, ValidationError, model_validator
 
 from ..common.errors import DtclabInputError
+from ..model.losses import E_SW_DEFAULT
 from ..model.machine import MachineParams, machine_preset, preset_names, rpm_to_rad_s
 from ..model.steady import steady_state
 
@@ -71,6 +72,7 @@ class InverterSection(BaseModel):
 
     model_config = _CONFIG
     vdc: float = _f(540.0, "V", gt=0, le=1e5)
+    e_sw: float = _f(E_SW_DEFAULT, "J/(A·V)", ge=0, le=1e-3)  # switching energy per commutation / (|i|·Vdc)
 
 
 class ControlSection(BaseModel):
