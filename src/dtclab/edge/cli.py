@@ -202,8 +202,83 @@ def sweep(
     _out.print(f"wrote {path} ({len(spec.points)} points; swept: {', '.join(spec.swept_keys)})", soft_wrap=True)
 
 
+def _frequencies(text: Optional[str]) -> Optional[tuple]:
+    """``--at 1000,2000,5000`` as a tuple of frequencies [Hz] (None when not given)."""
+    if text is None:
+        return None
+    try:
+        values = tuple(sorted(float(v) for v in text.split(",")))
+    except ValueError:
+        values = ()
+    if not values or not all(0 < v < float("inf") for v in values):
+        raise DtclabInputError("--at", f"must be frequencies [Hz] > 0 separated by commas, e.g. 1000,2000,5000; "
+                               f"got {text!r}")
+    return values
+
+
 @app.command()
-def report(directory: Path = typer.Argument(..., help="A run, reproduce or sweep result directory.")) -> None:
+def compare(
+    compare_file: Path = typer.Argument(..., help="Compare TOML: [base], [compare], [[controllers]] (knob, range), [axes]."),
+    out: Path = typer.Option(Path("out/compare"), "--out", help="Result directory (resumable)."),
+    workers: Optional[int] = typer.Option(None, "--workers", min=0,
+                                          help="Local worker processes (default: all cores; 0: compute in this process)."),
+    scheduler: Optional[str] = typer.Option(None, "--scheduler", help="Dask scheduler address, e.g. tcp://host:8786."),
+    at: Optional[str] = typer.Option(None, "--at", help="Table frequencies [Hz], e.g. 1000,2000,5000 "
+                                     "(default: compare.at, else 1-2-5 values in the requested range)."),
+) -> None:
+    """Sample every controller's knob along its trade-off curve at every operating point; writes
+    OUT/results.parquet, fronts.parquet, table.md and figures. Re-running resumes where it stopped."""
+    from ..figures.tradeoff import write_figures
+    from ..input.comparespec import load_compare
+    from ..runs.compare import run_compare
+
+    bar = progress_bar()
+    state: dict = {}
+
+    def progress(done: int, total: int, what: str) -> None:
+        if "task" not in state:
+            bar.start()
+            state["task"] = bar.add_task(what, total=total)
+        state.update(done=done, what=what)
+        bar.update(state["task"], completed=done, total=total, description=what)
+
+    def terminate(signum, frame):  # SIGTERM: unwind like Ctrl-C, so finished runs are committed
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, terminate)
+    try:
+        values = _frequencies(at)
+        spec = load_compare(compare_file)
+        result = run_compare(spec, out, workers=workers, scheduler=scheduler, at=values, progress=progress)
+        progress(0, 1, "drawing the figures")
+        figures = write_figures(result)
+    except (DtclabInputError, DtclabRunError) as exc:
+        bar.stop()
+        fail(exc)
+    except KeyboardInterrupt:
+        bar.stop()
+        from ..runs.store import count_points
+
+        _err.print(f"interrupted ({state.get('what', 'before computing began')}): {count_points(out)} runs are stored "
+                   f"in {out}; run the same command again to continue", soft_wrap=True)
+        raise typer.Exit(code=130) from None
+    finally:
+        bar.stop()
+        signal.signal(signal.SIGTERM, previous)
+    block = result.tables["bases"][0]
+    table = Table(title=f"ripple_factor at equal switching frequency (details in {out / 'table.md'})",
+                  title_style="bold")
+    for head in ("operating point", "f_sw [Hz]", "ranking (lowest first)"):
+        table.add_column(head, overflow="fold")
+    for cell in block["tables"][0]["cells"]:
+        table.add_row(result.op_label(cell["op"]), f"{cell['at']:g}", cell["ranking"] or "–")
+    _out.print(table)
+    _out.print(f"wrote {out}/ ({len(result.rows)} runs: results.parquet, fronts.parquet, table.md, table.json, "
+               f"{len(figures)} figures)", soft_wrap=True)
+
+
+@app.command()
+def report(directory: Path = typer.Argument(..., help="A run, reproduce, sweep or compare result directory.")) -> None:
     """Write DIRECTORY/report.html: one self-contained page with figures, tables and scenarios."""
     from .report import write_report
 

@@ -207,7 +207,7 @@
       var lines = {};
       p.rows.forEach(function (r) {
         var k = [];
-        for (var i = 0; i < codes.length; i++) { if (i !== s.x) { k.push(codes[i][r]); } }
+        for (var i = 0; i < codes.length; i++) { if (i !== s.x && !d.axes[i].free) { k.push(codes[i][r]); } }
         k = k.join(",");
         (lines[k] = lines[k] || []).push(r);
       });
@@ -298,7 +298,7 @@
     var parts = [d.command];
     d.axes.forEach(function (a, i) {
       var arg = a.set ? a.set[(rows.rep || rows.codes)[i][r]] : null;
-      if (arg) { parts.push("--set " + arg); }
+      [].concat(arg || []).forEach(function (x) { parts.push("--set " + x); });
     });
     return parts.join(" ");
   };
@@ -322,7 +322,7 @@
     var d = this.data, m = d.metrics[s.metric], self = this;
     var parts = [], fixed = [];
     d.axes.forEach(function (a, i) {
-      if (i === s.x || i === s.colour || i === s.facet || a.labels.length < 2) { return; }
+      if (i === s.x || i === s.colour || i === s.facet || a.labels.length < 2 || a.free) { return; }
       fixed.push(a.key + " = " + (s.slices[i] >= 0 ? a.labels[s.slices[i]] : "all"));
     });
     parts.push(m.key + (m.unit ? " [" + m.unit + "]" : "") + " against " + d.axes[s.x].key);

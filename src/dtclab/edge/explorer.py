@@ -124,7 +124,8 @@ def _bins_for(table: SweepTable, max_rows: int) -> "dict[str, Bins]":
 
 
 def explorer_data(table: SweepTable, command: Optional[str] = None,
-                  command_keys: "Optional[Sequence[str]]" = None, bins: "Optional[dict[str, Bins]]" = None) -> str:
+                  command_keys: "Optional[Sequence[str]]" = None, bins: "Optional[dict[str, Bins]]" = None,
+                  free: "Sequence[str]" = (), sets: "Optional[dict[str, list]]" = None) -> str:
     """The explorer's data as JSON text (safe inside ``<script>``).
 
     Parameters
@@ -136,8 +137,16 @@ def explorer_data(table: SweepTable, command: Optional[str] = None,
         ``command_keys`` (default: every axis) is appended as ``--set key=value``. None: no command.
     bins : dict of str to Bins, optional
         Bins of numeric axes: then the rows are bin combinations (module docstring).
+    free : sequence of str
+        Axes that only describe a row (hover, command): no slice, no role, not a line's key.
+    sets : dict of str to list, optional
+        Per axis, for each of its values the list of ``--set`` arguments (shell-quoted
+        ``key=value``) that stand for it — for an axis whose values are not one scenario key's
+        (a controller's fixed settings, a knob's key and value); it joins the command whatever
+        ``command_keys`` says.
     """
     bins = bins or {}
+    sets = sets or {}
     axes = list(table.axes)
     g = group(axes, bins, n_rows=table.n)
     keys = set(a.key for a in axes) if command_keys is None else set(command_keys)
@@ -146,9 +155,12 @@ def explorer_data(table: SweepTable, command: Optional[str] = None,
         b = bins.get(a.key)
         labels = b.labels() if b else a.labels()
         pos = list(b.centre) if b else (a.positions().tolist() if a.numeric else None)
-        sets = ([None if v is None else set_argument(a.key, v) for v in a.decoded()]  # None: the base's value
+        args = ([None if v is None else set_argument(a.key, v) for v in a.decoded()]  # None: the base's value
                 if command and a.key in keys else None)
-        axes_json.append({"key": a.key, "numeric": a.numeric, "labels": labels, "pos": pos, "set": sets})
+        if command and a.key in sets:
+            args = sets[a.key]
+        axes_json.append({"key": a.key, "numeric": a.numeric, "labels": labels, "pos": pos, "set": args,
+                          **({"free": True} if a.key in free else {})})
     parts = [f'"codes":[{",".join(_ints(g.codes[a.key]) for a in axes)}]']
     if bins:
         rep = representatives(g, axes, bins)
@@ -189,19 +201,20 @@ def _select(name: str, label: str, options: list, selected: Any) -> str:
 
 def explorer_html(table: SweepTable, layout: Layout, command: Optional[str] = None,
                   command_keys: "Optional[Sequence[str]]" = None, max_rows: Optional[int] = None,
-                  metric: Optional[str] = None) -> str:
+                  metric: Optional[str] = None, free: "Sequence[str]" = (),
+                  sets: "Optional[dict[str, list]]" = None, logy: bool = False) -> str:
     """The explorer section of ``table`` (needs :func:`explorer_head` in the page's head).
 
     ``layout`` gives the starting x, colour and facet (the figures' layout), ``metric`` the metric
     shown first (default: the first); ``command`` and ``command_keys`` as for
-    :func:`explorer_data`; beyond ``max_rows`` rows (default :data:`MAX_ROWS`) the explorer is
-    fed bins.
+    :func:`explorer_data`, and ``free`` and ``sets``; ``logy`` starts with a log y scale; beyond
+    ``max_rows`` rows (default :data:`MAX_ROWS`) the explorer is fed bins.
     """
     bins = _bins_for(table, MAX_ROWS if max_rows is None else max_rows)
-    data = explorer_data(table, command, command_keys, bins)
+    data = explorer_data(table, command, command_keys, bins, free, sets)
     metrics = list(table.metrics)
     first = metric or metrics[0]
-    keys = [a.key for a in table.axes]
+    keys = [a.key for a in table.axes if a.key not in free]
     axis_options = [(k, k) for k in keys]
     view = "".join([
         _select("metric", "metric", [(m, f"{m} [{table.units.get(m, '')}]" if table.units.get(m) else m)
@@ -209,13 +222,14 @@ def explorer_html(table: SweepTable, layout: Layout, command: Optional[str] = No
         _select("x", "x", axis_options, layout.x),
         _select("colour", "colour", [("", "none")] + axis_options, layout.colour or ""),
         _select("facet", "facet", [("", "none")] + axis_options, layout.facet[0] if layout.facet else ""),
-        '<label><input type="checkbox" name="logy"> log y</label>',
+        f'<label><input type="checkbox" name="logy"{" checked" if logy else ""}> log y</label>',
         '<label><input type="checkbox" name="lines" checked> lines</label>',
     ])
     roles = (layout.x, layout.colour, layout.facet[0] if layout.facet else None)
     slices = "".join(_select(f"slice:{a.key}", a.key, [("all", "all")] + list(enumerate(labels)),
                              "all" if a.key in roles or len(labels) < 2 else (len(labels) - 1) // 2 if a.numeric else 0)
-                     for a, labels in ((a, bins[a.key].labels() if a.key in bins else a.labels()) for a in table.axes))
+                     for a, labels in ((a, bins[a.key].labels() if a.key in bins else a.labels()) for a in table.axes
+                                       if a.key not in free))
     ident = "explorer-" + hashlib.sha256(data.encode()).hexdigest()[:10]  # the same for the same data
     command_row = ('<div class="ex-command"><label for="{0}-cmd">reproduce the point clicked:</label>'
                    '<input id="{0}-cmd" name="command" type="text" readonly value="" '

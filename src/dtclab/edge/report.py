@@ -29,7 +29,7 @@ from markdown_it import MarkdownIt  # noqa: E402
 from .. import __version__  # noqa: E402
 from ..common.errors import DtclabInputError  # noqa: E402
 from ..engine.metrics import METRIC_KEYS, METRIC_UNITS  # noqa: E402
-from ..common.outdir import atomic_file  # noqa: E402
+from ..common.outdir import MARKER, atomic_file  # noqa: E402
 from ..figures.heatmaps import Heatmaps  # noqa: E402
 from ..figures.panels import fixed_slice  # noqa: E402
 from ..figures.smallmultiples import SmallMultiples  # noqa: E402
@@ -278,12 +278,24 @@ def _sweep_body(d: Path, progress: Optional[ReportProgress] = None) -> str:
 
 # -- entry point ---------------------------------------------------------------------------------
 
+def _marker_kind(d: Path) -> Optional[str]:
+    """The kind in ``d``'s ``.dtclab`` marker (None where there is none or it is unreadable)."""
+    try:
+        return json.loads((d / MARKER).read_text(encoding="utf-8")).get("kind")
+    except (OSError, ValueError, AttributeError):
+        return None
+
+
 def render_report(directory: "str | Path", progress: Optional[ReportProgress] = None) -> tuple[str, str]:
     """``(kind, html)`` of the report for a result directory; ``progress`` is told each step of
     a sweep report (a million points take a while)."""
     d = Path(directory)
     if not d.is_dir():
         raise DtclabInputError("DIRECTORY", f"not a directory: {d}")
+    if (d / "compare.toml").is_file() or _marker_kind(d) == "compare":
+        from .comparereport import compare_body
+
+        return "compare", _page(f"Comparison — {d.name}", "compare", compare_body(d, progress))
     if (d / "results.parquet").is_file():
         return "sweep", _page(f"Sweep — {d.name}", "sweep", _sweep_body(d, progress))
     if (d / "store.sqlite").is_file():
@@ -301,7 +313,8 @@ def render_report(directory: "str | Path", progress: Optional[ReportProgress] = 
         body = "".join(f"<h2>{html.escape(p.name)}</h2>{_study_body(p)}" for p in studies)
         return "reproduce", _page(f"Reproduced studies — {d.name}", "reproduce", body)
     raise DtclabInputError("DIRECTORY", f"{d} is not a dtclab result directory (expected metrics.json from "
-                           "`dtclab run`, results.parquet from `dtclab sweep`, or study folders from `dtclab reproduce`)")
+                           "`dtclab run`, results.parquet from `dtclab sweep` or `dtclab compare`, or study folders "
+                           "from `dtclab reproduce`)")
 
 
 def write_report(directory: "str | Path", progress: Optional[ReportProgress] = None) -> Path:

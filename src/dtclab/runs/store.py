@@ -46,23 +46,24 @@ class Store:
         different sweep, or its store is unreadable.
     """
 
-    def __init__(self, directory: "str | Path", fingerprint: str, *, connect: bool = True) -> None:
+    def __init__(self, directory: "str | Path", fingerprint: str, *, connect: bool = True, kind: str = "sweep") -> None:
         d = Path(directory).resolve()
         if d.exists() and not d.is_dir():
             raise DtclabInputError("--out", f"{d} is a file, not a directory")
         check_parents(d)
         if d.is_dir() and not (d / "store.sqlite").is_file() and any(p.name != ".lock" for p in d.iterdir()):
-            raise DtclabInputError("--out", f"{d} exists and holds no dtclab sweep; choose another directory")
+            raise DtclabInputError("--out", f"{d} exists and holds no dtclab {kind}; choose another directory")
         d.mkdir(parents=True, exist_ok=True)
         self.directory = d
         self.fingerprint = fingerprint
+        self.kind = kind
         self.conn: "sqlite3.Connection | None" = None
         self._lock = open(d / ".lock", "a+")  # noqa: SIM115 - held for the store's lifetime
         try:
             fcntl.flock(self._lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:
             self._lock.close()
-            raise DtclabInputError("--out", f"{d} is in use by another dtclab sweep; wait for it or "
+            raise DtclabInputError("--out", f"{d} is in use by another dtclab {kind}; wait for it or "
                                    "choose another directory") from None
         if connect:
             self.connect()
@@ -92,11 +93,12 @@ class Store:
                                    "layout differs); delete it, or use another --out directory, to start over")
         if stored.get("fingerprint") != fingerprint:
             self.close()
+            changed = "base or points" if self.kind == "sweep" else "file"
             raise DtclabInputError(
-                "--out", f"{d} holds the results of a different sweep (its base or points changed); use "
+                "--out", f"{d} holds the results of a different {self.kind} (its {changed} changed); use "
                 "another --out directory, or delete that one to start over")
         if not (d / MARKER).is_file():
-            mark(d, "sweep")
+            mark(d, self.kind)
 
     def __enter__(self) -> "Store":
         return self
@@ -131,9 +133,7 @@ class Store:
     def columns(self) -> dict[str, list]:
         """Every committed point by index, as columns: ``idx``, ``wall_s`` and one per metric
         (None where undefined)."""
-        names = ("idx", "wall_s", *METRIC_KEYS)
-        rows = self.conn.execute(f"SELECT {', '.join(names)} FROM points ORDER BY idx").fetchall()
-        return {name: list(col) for name, col in zip(names, zip(*rows))} if rows else {name: [] for name in names}
+        return _columns(self.conn, ("idx", "wall_s", *METRIC_KEYS))
 
     def close(self) -> None:
         if self.conn is not None:
@@ -141,6 +141,28 @@ class Store:
             self.conn = None
         if not self._lock.closed:
             self._lock.close()
+
+
+def _columns(conn: sqlite3.Connection, names: tuple) -> dict[str, list]:
+    rows = conn.execute(f"SELECT {', '.join(names)} FROM points ORDER BY idx").fetchall()
+    return {name: list(col) for name, col in zip(names, zip(*rows))} if rows else {name: [] for name in names}
+
+
+def read_points(directory: "str | Path", fingerprint: str) -> dict[str, list]:
+    """The committed points of the store in ``directory`` as columns (``idx``, ``point_key``,
+    ``wall_s``, one per metric), read-only, no lock; empty columns where there is no store or it
+    holds another fingerprint."""
+    names = ("idx", "point_key", "wall_s", *METRIC_KEYS)
+    path = Path(directory).resolve() / "store.sqlite"
+    if path.is_file():
+        with contextlib.closing(sqlite3.connect(f"{path.as_uri()}?mode=ro", uri=True, timeout=5.0)) as conn:
+            try:
+                meta = dict(conn.execute("SELECT key, value FROM meta"))
+                if meta.get("fingerprint") == fingerprint and meta.get("layout") == _LAYOUT:
+                    return _columns(conn, names)
+            except sqlite3.DatabaseError:
+                pass
+    return {name: [] for name in names}
 
 
 def peek(directory: "str | Path") -> tuple["str | None", set[int]]:

@@ -313,8 +313,10 @@ def _run_dask(sweep: Sweep, client, schedule: Schedule, sink: _Committer, ready:
 
 
 def run_sweep(sweep: Sweep, out: "str | Path", workers: Optional[int] = None, scheduler: Optional[str] = None,
-              progress: Optional[SweepProgress] = None, start: Optional[Callable[[int, int], None]] = None) -> Path:
-    """Run (or resume) a sweep into ``out``; returns the path of ``results.parquet``.
+              progress: Optional[SweepProgress] = None, start: Optional[Callable[[int, int], None]] = None, *,
+              kind: str = "sweep", write: bool = True) -> Path:
+    """Run (or resume) a sweep into ``out``; returns the path of ``results.parquet`` (with
+    ``write = False``: of the directory, holding only the store).
 
     Parameters
     ----------
@@ -330,6 +332,10 @@ def run_sweep(sweep: Sweep, out: "str | Path", workers: Optional[int] = None, sc
         Called whenever points finish.
     start : callable(done, total), optional
         Called once before computing, with the points already in the store.
+    kind : str
+        What the directory holds, for its marker and messages (``"compare"`` runs its rounds here).
+    write : bool
+        Write ``sweep.toml``, ``base.toml`` and ``results.parquet`` (False: only commit to the store).
     """
     with contextlib.ExitStack() as cleanup:  # closed after the results are written
         client = _connect(scheduler) if scheduler else None
@@ -337,7 +343,7 @@ def run_sweep(sweep: Sweep, out: "str | Path", workers: Optional[int] = None, sc
             cleanup.callback(client.close)
         # the directory's checks and lock first; then the local workers start (forked before any
         # database connection exists) and get ready while the store opens
-        store = cleanup.enter_context(Store(out, sweep.fingerprint, connect=False))
+        store = cleanup.enter_context(Store(out, sweep.fingerprint, connect=False, kind=kind))
         local = None
         n = (os.cpu_count() or 1) if workers is None else workers
         if client is None and n > 0:
@@ -356,7 +362,7 @@ def run_sweep(sweep: Sweep, out: "str | Path", workers: Optional[int] = None, sc
         base_toml = tomli_w.dumps(sweep.base)
 
         def housekeeping() -> None:  # while the workers compute
-            for name, text in (("sweep.toml", sweep.to_toml()), ("base.toml", base_toml)):
+            for name, text in (("sweep.toml", sweep.to_toml()), ("base.toml", base_toml)) if write else ():
                 with atomic_file(out / name) as tmp:
                     tmp.write_text(text, encoding="utf-8")
 
@@ -376,7 +382,7 @@ def run_sweep(sweep: Sweep, out: "str | Path", workers: Optional[int] = None, sc
                 _run_local(sweep, local, Schedule(todo, sweep.swept_keys, local.n if local else 1), sink, ready)
         finally:
             sink.flush()  # an error, Ctrl-C or SIGTERM keeps what was computed
-        return write_results(sweep, store, out, base_toml)
+        return write_results(sweep, store, out, base_toml) if write else out
 
 
 def _column(values: list) -> Any:

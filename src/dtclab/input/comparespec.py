@@ -1,0 +1,343 @@
+"""Compare files: a base scenario, the controllers with their knobs, the operating points and the
+switching-frequency range the trade-off curves must cover.
+
+```toml
+[base]                          # a scenario, as in `dtclab run` files
+machine.preset = "kaboli2008"
+
+[compare]
+switching_frequency_hz = [500.0, 5000.0]   # the range each curve must cover [Hz] (required)
+at = [1000.0, 2000.0, 5000.0]   # table frequencies [Hz]; default: 1-2-5 values in the range
+at_loss_w = [1.0, 2.0]          # table switching losses [W]; default: 1-2-5 values in the runs' span
+initial = 9                     # knob values per curve in the first round
+resolution = 16                 # segments per decade along a curve (log–log) before it is refined
+max_runs = 48                   # runs per curve at most
+
+[[controllers]]
+"control.kind" = "predictive"   # any fixed scenario keys, quoted dotted
+knob = "control.torque_band"    # the key swept for this controller (continuous, numeric)
+range = [0.2, 12.0]             # its bounds (unit of the key)
+spacing = "log"                 # or "linear" (default "log": the bounds must be > 0)
+name = "predictive"             # label in the tables (default: its control.kind)
+
+[axes]                          # operating points, as in sweep files
+"operation.speed_rpm" = [700, 1300]
+```
+
+Every controller is validated at both ends of its range at every operating point as the full
+scenario it will run; errors name the place in the file (``controllers[1].range``,
+``controllers[0].control.kind``, ``axes.operation.speed_rpm``, ``compare.at``).
+"""
+
+from __future__ import annotations
+
+import copy
+import functools
+import itertools
+import math
+import numbers
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Optional
+
+import tomli_w
+
+from ..common.errors import DtclabInputError
+from .scenario import _drop_none, dotted_get, validate_document, with_overrides
+from .sweepspec import _check_keys, _digest, _expand, point_scenario
+
+#: Top-level tables of a compare file.
+TOP_KEYS = ("base", "compare", "controllers", "axes")
+#: Keys of ``[compare]`` and their defaults (None: required or automatic).
+COMPARE_KEYS = {"switching_frequency_hz": None, "at": None, "at_loss_w": None, "initial": 9, "resolution": 16,
+                "max_runs": 48}
+#: Keys of a ``[[controllers]]`` entry besides its fixed scenario keys.
+CONTROLLER_KEYS = ("knob", "range", "spacing", "name")
+SPACINGS = ("log", "linear")
+#: Bumped whenever the sampling decisions change: a store of another version is refused.
+SAMPLING_VERSION = 1
+#: Most operating points × controllers.
+MAX_CURVES = 1000
+
+
+@dataclass(frozen=True)
+class ControllerSpec:
+    """One ``[[controllers]]`` entry.
+
+    Attributes
+    ----------
+    name : str
+        Its label (unique in the file).
+    kind : str
+        Its ``control.kind``.
+    fixed : dict
+        The fixed dotted scenario keys it sets (``control.kind`` among them if given).
+    knob : str
+        The dotted key swept.
+    lo, hi : float
+        The knob's range [unit of the key].
+    spacing : str
+        ``"log"`` or ``"linear"``: how the first round spaces the knob values.
+    """
+
+    name: str
+    kind: str
+    fixed: dict
+    knob: str
+    lo: float
+    hi: float
+    spacing: str
+
+    def to_unit(self, value: float) -> float:
+        """The knob's position in its range on the sampling scale: 0 at ``lo``, 1 at ``hi``."""
+        if self.spacing == "log":
+            return math.log(value / self.lo) / math.log(self.hi / self.lo)
+        return (value - self.lo) / (self.hi - self.lo)
+
+    def from_unit(self, u: float) -> float:
+        """Inverse of :meth:`to_unit` (exactly ``lo`` and ``hi`` at 0 and 1)."""
+        if u <= 0.0:
+            return self.lo
+        if u >= 1.0:
+            return self.hi
+        if self.spacing == "log":
+            return self.lo * math.exp(u * math.log(self.hi / self.lo))
+        return self.lo + u * (self.hi - self.lo)
+
+
+@dataclass(frozen=True)
+class Curve:
+    """One controller at one operating point: the knob values sampled along it make a trade-off curve."""
+
+    index: int
+    controller: ControllerSpec
+    op_index: int
+    operating_point: dict
+
+    def overrides(self, value: float) -> dict:
+        """The dotted-key overrides of the base for the run at knob ``value``."""
+        return {**self.controller.fixed, **self.operating_point, self.controller.knob: value}
+
+    def label(self) -> str:
+        """``predictive @ operation.speed_rpm = 700``."""
+        op = ", ".join(f"{k} = {v}" for k, v in self.operating_point.items())
+        return f"{self.controller.name}" + (f" @ {op}" if op else "")
+
+
+@dataclass(frozen=True)
+class Compare:
+    """A validated compare file.
+
+    Attributes
+    ----------
+    base : dict
+        The base scenario document (``output.dt = 0``: metrics only).
+    controllers : tuple of ControllerSpec
+    operating_points : tuple of dict
+        Each a combination of the axes' values (one empty dict without ``[axes]``).
+    axis_keys : tuple of str
+    f_range : (float, float)
+        The switching-frequency range each curve must cover [Hz].
+    at, at_loss : tuple of float or None
+        Table frequencies [Hz] and switching losses [W] (None: automatic).
+    initial, resolution, max_runs : int
+        Sampling settings (see the module docstring).
+    source : dict
+        The file as given (``axes`` as written), for ``compare.toml``.
+    """
+
+    base: dict
+    controllers: tuple
+    operating_points: tuple
+    axis_keys: tuple
+    f_range: tuple
+    at: Optional[tuple]
+    at_loss: Optional[tuple]
+    initial: int
+    resolution: int
+    max_runs: int
+    source: dict
+
+    @functools.cached_property
+    def curves(self) -> tuple:
+        """Every controller at every operating point, controller-major."""
+        return tuple(Curve(i, c, j, op) for i, (c, (j, op)) in
+                     enumerate(itertools.product(self.controllers, enumerate(self.operating_points))))
+
+    @functools.cached_property
+    def fingerprint(self) -> str:
+        """What the runs depend on (not the table's ``at`` values): a store refuses any other."""
+        return _digest({"sampling": SAMPLING_VERSION, "base": self.base,
+                        "controllers": [[c.name, c.fixed, c.knob, c.lo, c.hi, c.spacing] for c in self.controllers],
+                        "operating_points": list(self.operating_points), "f_range": list(self.f_range),
+                        "initial": self.initial, "resolution": self.resolution, "max_runs": self.max_runs})
+
+    def to_toml(self) -> str:
+        """The compare file with the resolved base (:func:`load_compare` of it gives the same compare)."""
+        return tomli_w.dumps({**self.source, "base": self.base})
+
+
+def _number(value: Any) -> bool:
+    return isinstance(value, numbers.Real) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def _positive_list(value: Any, key: str, what: str) -> tuple:
+    if not isinstance(value, list) or not value or not all(_number(v) and v > 0 for v in value):
+        raise DtclabInputError(key, f"must be a non-empty list of {what} > 0, got {value!r}")
+    return tuple(sorted(float(v) for v in value))
+
+
+def _int_setting(table: dict, key: str, lo: int, hi: int) -> int:
+    value = table.get(key, COMPARE_KEYS[key])
+    if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
+        raise DtclabInputError(f"compare.{key}", f"must be an integer in [{lo}, {hi}], got {value!r}")
+    return value
+
+
+def _compare_table(doc: dict) -> dict:
+    table = doc.get("compare")
+    if not isinstance(table, dict):
+        raise DtclabInputError("compare", "must be a table with switching_frequency_hz = [LO, HI] (the range the "
+                               "curves must cover, Hz)")
+    for key in table:
+        if key not in COMPARE_KEYS:
+            raise DtclabInputError(f"compare.{key}", f"unknown key; allowed here: {', '.join(COMPARE_KEYS)}")
+    f = table.get("switching_frequency_hz")
+    if not (isinstance(f, list) and len(f) == 2 and all(_number(v) for v in f) and 0 < f[0] < f[1]):
+        raise DtclabInputError("compare.switching_frequency_hz", f"must be two numbers [LO, HI] with 0 < LO < HI [Hz], "
+                               f"got {f!r}")
+    initial = _int_setting(table, "initial", 3, 64)
+    return {"f_range": (float(f[0]), float(f[1])),
+            "at": _positive_list(table["at"], "compare.at", "frequencies [Hz]") if "at" in table else None,
+            "at_loss": _positive_list(table["at_loss_w"], "compare.at_loss_w", "losses [W]") if "at_loss_w" in table
+            else None,
+            "initial": initial, "resolution": _int_setting(table, "resolution", 2, 200),
+            "max_runs": _int_setting(table, "max_runs", initial, 10_000)}
+
+
+def _controller(i: int, entry: Any, base: dict, axis_keys: tuple) -> ControllerSpec:
+    where = f"controllers[{i}]"
+    if not isinstance(entry, dict):
+        raise DtclabInputError(where, 'must be a table: "control.kind" = "…", knob = "key", range = [LO, HI]')
+    fixed = {k: v for k, v in entry.items() if k not in CONTROLLER_KEYS}
+    _check_keys(list(fixed), where)
+    knob = entry.get("knob")
+    if not isinstance(knob, str) or not knob or any(not p for p in knob.split(".")):
+        raise DtclabInputError(f"{where}.knob", f"must be a dotted scenario key such as \"control.torque_band\", "
+                               f"got {knob!r}")
+    for key in fixed:
+        if key == knob or key.startswith(knob + ".") or knob.startswith(key + "."):
+            raise DtclabInputError(f"{where}.{key}", f"is the knob ({knob}): a key is either fixed or swept")
+        if key in axis_keys:
+            raise DtclabInputError(f"{where}.{key}", "is an axis of the operating points: set it in [axes] or here, "
+                                   "not both")
+    if knob in axis_keys:
+        raise DtclabInputError(f"{where}.knob", f"{knob} is an axis of the operating points; the knob must be another key")
+    rng = entry.get("range")
+    if not (isinstance(rng, list) and len(rng) == 2 and all(_number(v) for v in rng)):
+        raise DtclabInputError(f"{where}.range", f"must be two numbers [LO, HI] (unit of {knob}), got {rng!r}")
+    lo, hi = float(rng[0]), float(rng[1])
+    if not lo < hi:
+        raise DtclabInputError(f"{where}.range", f"is empty: LO must be < HI, got [{rng[0]!r}, {rng[1]!r}]")
+    spacing = entry.get("spacing", "log")
+    if spacing not in SPACINGS:
+        raise DtclabInputError(f"{where}.spacing", f"must be one of {', '.join(SPACINGS)}, got {spacing!r}")
+    if spacing == "log" and lo <= 0:
+        raise DtclabInputError(f"{where}.range", f"must be > 0 at both ends for spacing = \"log\", got [{lo:g}, {hi:g}] "
+                               "(or set spacing = \"linear\")")
+    try:
+        doc = validate_document(with_overrides(base, fixed)).model_dump()
+    except DtclabInputError as exc:
+        raise _located(exc, where, fixed, knob) from None
+    try:
+        got = dotted_get(validate_document(with_overrides(doc, {knob: lo})).model_dump(), knob)
+    except DtclabInputError as exc:
+        raise _located(exc, where, fixed, knob, lo) from None
+    if isinstance(got, bool) or not isinstance(got, float) or got != lo:
+        raise DtclabInputError(f"{where}.knob", f"{knob} is not a continuous numeric scenario key (set to {lo:g}, it "
+                               f"reads {got!r})")
+    name = entry.get("name", doc["control"]["kind"])
+    if not isinstance(name, str) or not name.strip():
+        raise DtclabInputError(f"{where}.name", f"must be a non-empty string, got {name!r}")
+    return ControllerSpec(name=name, kind=doc["control"]["kind"], fixed=fixed, knob=knob, lo=lo, hi=hi, spacing=spacing)
+
+
+def _located(exc: DtclabInputError, where: str, fixed: dict, knob: str, value: "float | None" = None,
+             op: "dict | None" = None) -> DtclabInputError:
+    """A scenario error renamed to where its value was written: a fixed key, the knob's range, an axis."""
+    def hits(key: str) -> bool:
+        return exc.key == key or exc.key.startswith(key + ".") or exc.key.startswith(key + "[") or key.startswith(
+            exc.key + ".")
+
+    at = f" ({knob} = {value:g}{', ' + ', '.join(f'{k} = {v}' for k, v in op.items()) if op else ''})" \
+        if value is not None else ""
+    if value is not None and hits(knob):
+        return DtclabInputError(f"{where}.range", f"{exc.message}{at}")
+    for key in fixed:
+        if hits(key):
+            return DtclabInputError(f"{where}.{key}", exc.message)
+    for key in op or {}:
+        if hits(key):
+            return DtclabInputError(f"axes.{key}", f"{exc.message} ({where}{at})")
+    return DtclabInputError(f"{where}.range" if value is not None else where, f"{exc.key}: {exc.message}{at}")
+
+
+def load_compare(source: "str | Path | dict") -> Compare:
+    """Read and validate a compare file (or an already-parsed document).
+
+    Raises
+    ------
+    DtclabInputError
+        One line naming the offending place: unknown keys or kinds, a knob that is not a
+        continuous number, an empty range, invalid values at any operating point.
+    """
+    if isinstance(source, dict):
+        doc = copy.deepcopy(source)
+    else:
+        path = Path(source)
+        if not path.is_file():
+            raise DtclabInputError("compare", f"file not found: {path}")
+        try:
+            doc = tomllib.loads(path.read_text(encoding="utf-8"))
+        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+            raise DtclabInputError("compare", f"{path} is not valid TOML: {exc}") from None
+    for key in doc:
+        if key not in TOP_KEYS:
+            raise DtclabInputError(str(key), f"unknown key; allowed here: {', '.join(TOP_KEYS)}")
+    base = doc.get("base", {})
+    if not isinstance(base, dict):
+        raise DtclabInputError("base", "must be a table (a scenario)")
+    try:
+        base_doc = _drop_none(validate_document(with_overrides(base, {"output.dt": 0.0})).model_dump())
+    except DtclabInputError as exc:
+        raise DtclabInputError(f"base.{exc.key}", exc.message) from None
+    settings = _compare_table(doc)
+    if "axes" in doc:
+        ops, _ = _expand({"axes": doc["axes"]})
+        axis_keys = tuple(doc["axes"])
+        if "control.kind" in axis_keys:
+            raise DtclabInputError("axes.control.kind", "the controllers set control.kind: list each as [[controllers]]")
+    else:
+        ops, axis_keys = [{}], ()
+    entries = doc.get("controllers")
+    if not isinstance(entries, list) or not entries:
+        raise DtclabInputError("controllers", "must be a non-empty array of tables: [[controllers]]")
+    if len(entries) * len(ops) > MAX_CURVES:
+        raise DtclabInputError("controllers", f"give {len(entries) * len(ops)} curves (controllers × operating points); "
+                               f"allowed: at most {MAX_CURVES}")
+    controllers = tuple(_controller(i, e, base_doc, axis_keys) for i, e in enumerate(entries))
+    names: dict = {}
+    for i, c in enumerate(controllers):
+        if c.name in names:
+            raise DtclabInputError(f"controllers[{i}].name", f"{c.name!r} is also the name of controllers[{names[c.name]}]: "
+                                   "give each controller its own name")
+        names[c.name] = i
+        for op in ops:
+            for value in (c.lo, c.hi):
+                try:
+                    point_scenario(base_doc, {**c.fixed, **op, c.knob: value})
+                except DtclabInputError as exc:
+                    raise _located(exc, f"controllers[{i}]", c.fixed, c.knob, value, op) from None
+    return Compare(base=base_doc, controllers=controllers, operating_points=tuple(ops), axis_keys=axis_keys,
+                   source={k: doc[k] for k in ("compare", "controllers", "axes") if k in doc}, **settings)
