@@ -250,9 +250,15 @@ def _controller(i: int, entry: Any, base: dict, axis_keys: tuple) -> ControllerS
         doc = validate_document(with_overrides(base, fixed)).model_dump()
     except DtclabInputError as exc:
         raise _located(exc, where, fixed, knob) from None
+    current = dotted_get(doc, knob)
+    if current is not None and (isinstance(current, bool) or not isinstance(current, float)):
+        raise DtclabInputError(f"{where}.knob", f"{knob} is not a continuous numeric scenario key (its value is "
+                               f"{current!r})")
     try:
         got = dotted_get(validate_document(with_overrides(doc, {knob: lo})).model_dump(), knob)
     except DtclabInputError as exc:
+        if exc.key == knob and exc.message.startswith("unknown key"):
+            raise DtclabInputError(f"{where}.knob", f"{knob}: {exc.message}") from None
         raise _located(exc, where, fixed, knob, lo) from None
     if isinstance(got, bool) or not isinstance(got, float) or got != lo:
         raise DtclabInputError(f"{where}.knob", f"{knob} is not a continuous numeric scenario key (set to {lo:g}, it "

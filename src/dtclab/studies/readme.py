@@ -24,26 +24,27 @@ README_FIGURES = {"kaboli2008": "fig8.png", "shyu2010": "fig9.png"}
 COMMAND = "python -m dtclab.studies.readme README.md"
 
 
-def begin_marker(name: str) -> str:
-    return f"<!-- {name}: generated from results.json by `{COMMAND}`; edit the study, not this text -->"
+def begin_marker(name: str, command: str = COMMAND, source: str = "results.json") -> str:
+    return f"<!-- {name}: generated from {source} by `{command}`; edit the study, not this text -->"
 
 
 def end_marker(name: str) -> str:
     return f"<!-- end of the generated {name} section -->"
 
 
-def extract(text: str, name: str) -> str:
-    """The generated section of study ``name`` in a README's text (between its markers)."""
-    begin, end = begin_marker(name) + "\n", end_marker(name)
+def extract(text: str, name: str, begin_line: "str | None" = None) -> str:
+    """The generated section of study ``name`` in a README's text (between its markers;
+    ``begin_line``: another begin marker than :func:`begin_marker`'s)."""
+    begin, end = (begin_line or begin_marker(name)) + "\n", end_marker(name)
     if text.count(begin) != 1 or text.count(end) != 1:
         raise ValueError(f"the README must hold the markers of the {name} section once each")
     return text[text.index(begin) + len(begin): text.index(end)]
 
 
-def splice(text: str, name: str, section: str) -> str:
+def splice(text: str, name: str, section: str, begin_line: "str | None" = None) -> str:
     """``text`` with the generated section of study ``name`` replaced by ``section``."""
-    old = extract(text, name)
-    begin = begin_marker(name) + "\n"
+    old = extract(text, name, begin_line)
+    begin = (begin_line or begin_marker(name)) + "\n"
     i = text.index(begin) + len(begin)
     return text[:i] + section + text[i + len(old):]
 
