@@ -8,7 +8,6 @@ import json
 import os
 import shlex
 import signal
-import sqlite3
 import subprocess
 import sys
 import time
@@ -29,6 +28,7 @@ from dtclab.runs.comparison import build_tables
 from dtclab.runs.tradeoff import BASES, TRADE_METRICS
 
 from browser import open_page
+from test_sweep import _committed
 
 BASE = {"operation": {"duration": 0.04, "settle": 0.02, "torque_ref": 10.0}, "control": {"delay": 1}}
 HYSTERESIS = {"control.kind": "conventional", "control.torque_band": 0.05, "knob": "control.ts", "range": [5e-6, 4e-4]}
@@ -200,14 +200,15 @@ def test_a_different_comparison_is_refused_and_the_same_one_resumes_without_comp
     assert again.tables["bases"][0]["at"] == [1500.0]  # the table at other frequencies, from the same runs
 
 
-def _committed(db: Path) -> int:
-    if not db.exists():
-        return 0
-    try:
-        with sqlite3.connect(db, timeout=1.0) as c:
-            return c.execute("SELECT COUNT(*) FROM points").fetchone()[0]
-    except sqlite3.OperationalError:
-        return 0
+def test_a_dask_cluster_gives_the_same_comparison(small, tmp_path):
+    from distributed import LocalCluster
+
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                      dashboard_address=None) as cluster:
+        dask = run_compare(load_compare(_doc()), tmp_path / "dask", scheduler=cluster.scheduler_address)
+    assert [r["overrides"] for r in dask.rows] == [r["overrides"] for r in small.rows]
+    for a, b in zip(dask.rows, small.rows):
+        assert {m: a[m] for m in METRIC_KEYS} == {m: b[m] for m in METRIC_KEYS}
 
 
 def _long_doc() -> dict:

@@ -146,8 +146,10 @@ def test_simulated_metrics_match_brute_force_integration(kind, delay):
 def test_commutations_and_reference_at_nodes_count_as_defined():
     """Leg commutations in a half-open window (bits that differ between consecutive switching
     states) and the piecewise-constant reference at node times, against direct definitions."""
-    from dtclab.engine.metrics import reference_at, window_commutations
     from dtclab.common.records import SEGMENT_DTYPE
+    from dtclab.engine.metrics import reference_at
+    from dtclab.model.losses import window_switching
+    from dtclab.model.machine import machine_preset
 
     rng = np.random.default_rng(7)
     seg = np.zeros(400, SEGMENT_DTYPE)
@@ -156,7 +158,8 @@ def test_commutations_and_reference_at_nodes_count_as_defined():
     t_a, t_b = seg["t"][37], seg["t"][300]  # boundaries exactly at segment starts: [t_a, t_b)
     expected = sum(bin(int(seg["state"][i]) ^ int(seg["state"][i - 1])).count("1")
                    for i in range(1, seg.size) if t_a <= seg["t"][i] < t_b)
-    assert window_commutations(seg, t_a, t_b) == expected > 0
+    assert window_switching(machine_preset("kaboli2008").model(), seg, t_a, t_b, 0.0) == (expected, 0.0)
+    assert expected > 0
 
     ref_times, ref_values = np.array([0.0, 0.01, 0.02]), np.array([5.0, -3.0, 7.0])
     t = np.array([0.0, 0.005, 0.01 - 1e-12, 0.01, 0.015, 0.02, 0.5])

@@ -218,7 +218,8 @@ def _frequencies(text: Optional[str]) -> Optional[tuple]:
 
 @app.command()
 def compare(
-    compare_file: Path = typer.Argument(..., help="Compare TOML: [base], [compare], [[controllers]] (knob, range), [axes]."),
+    compare_file: Path = typer.Argument(..., help="Compare TOML: a base scenario, the compare settings, the controllers (each with its "
+                                       "knob and range) and the axes of operating points."),
     out: Path = typer.Option(Path("out/compare"), "--out", help="Result directory (resumable)."),
     workers: Optional[int] = typer.Option(None, "--workers", min=0,
                                           help="Local worker processes (default: all cores; 0: compute in this process)."),

@@ -25,7 +25,7 @@ from ..figures.tradeoff import describe, file_name, tradeoff_figure
 from ..runs.comparison import RESULTS, TABLE_MD, Comparison, load
 from ..runs.tradeoff import BASES, TRADE_METRICS
 from .explorer import explorer_html, set_argument
-from .report import TABLE_ROWS, ReportProgress, _img, _markdown, _palette_png, _pre, _table, plt
+from .report import TABLE_ROWS, ReportProgress, _img, _markdown, _palette_png, _pre, _table, plt, stepper
 
 #: Axis names of the fronts' explorer that are not scenario keys.
 FRONT, X, KNOB = "front", "f_sw [Hz]", "knob setting"
@@ -89,15 +89,7 @@ def compare_body(d: Path, progress: Optional[ReportProgress] = None) -> str:
         raise DtclabInputError("DIRECTORY", f"{d} holds an unfinished comparison ({count_points(d)} runs stored): run "
                                "the same `dtclab compare` command again to finish it, then report")
     comp = load(d)
-    steps = 3 + len(BASES) * len(TRADE_METRICS)
-    done = 0
-
-    def step(what: str) -> None:
-        nonlocal done
-        if progress is not None:
-            progress(done, steps, what)
-        done += 1
-
+    step = stepper(progress, 3 + len(BASES) * len(TRADE_METRICS))
     step("tables")
     base = d / "base.toml"
     command = f"dtclab run {shlex.quote(str(base))}" if base.is_file() else None

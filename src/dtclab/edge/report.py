@@ -209,10 +209,8 @@ def _axes_text(table: SweepTable) -> str:
     return _table(["swept key", "values", "kind", "values (first 8)"], rows)
 
 
-def _sweep_sections(d: Path, table, swept: list, progress: Optional[ReportProgress]) -> str:
-    """The body of a sweep report from its results table."""
-    metrics = [m for m in METRIC_KEYS if m in table.column_names]
-    steps = 3 + 2 * len(metrics) if table.num_rows else 2
+def stepper(progress: Optional[ReportProgress], steps: int) -> Callable[[str], None]:
+    """A function telling ``progress`` each step of ``steps`` as it begins (0, 1, …)."""
     done = 0
 
     def step(what: str) -> None:
@@ -221,6 +219,13 @@ def _sweep_sections(d: Path, table, swept: list, progress: Optional[ReportProgre
             progress(done, steps, what)
         done += 1
 
+    return step
+
+
+def _sweep_sections(d: Path, table, swept: list, progress: Optional[ReportProgress]) -> str:
+    """The body of a sweep report from its results table."""
+    metrics = [m for m in METRIC_KEYS if m in table.column_names]
+    step = stepper(progress, 3 + 2 * len(metrics) if table.num_rows else 2)
     step(f"reading {table.num_rows:,} points")
     parts = [f"<p>{table.num_rows} points; swept keys: {html.escape(', '.join(swept))}.</p>"]
     if table.num_rows:

@@ -40,10 +40,8 @@ import math
 import numba
 import numpy as np
 
-from ..model.losses import switching_energy
+from ..model.losses import window_switching
 from .trajectory import GAUSS_W, GAUSS_X, gauss_nodes
-
-_POPCOUNT = np.array([0, 1, 1, 2, 1, 2, 2, 3], dtype=np.int64)
 
 METRIC_KEYS = (
     "ripple_factor",
@@ -208,17 +206,6 @@ def metrics_from_samples(t: np.ndarray, w: np.ndarray, torque: np.ndarray, torqu
 
 
 @numba.njit(cache=True)
-def window_commutations(seg, t_a: float, t_b: float) -> int:
-    """Leg commutations at segment boundaries ``t_a <= t < t_b`` (the window is half-open like a
-    period): the bits that differ between consecutive switching states."""
-    n = 0
-    for i in range(1, seg.shape[0]):
-        if t_a <= seg[i].t < t_b:
-            n += _POPCOUNT[seg[i].state ^ seg[i - 1].state]
-    return n
-
-
-@numba.njit(cache=True)
 def reference_at(ref_times, ref_values, t):
     """The piecewise-constant reference (``ref_values[i]`` from ``ref_times[i]``) at sorted ``t``."""
     out = np.empty(t.shape[0])
@@ -251,7 +238,7 @@ def compute_metrics(m, seg: np.ndarray, t_a: float, t_b: float, flux_ref: float,
     """
     t, w, psi_s, flux, torque, i_s = gauss_nodes(m, seg, t_a, t_b, GAUSS_X, GAUSS_W)
     t_ref = reference_at(ref_times, ref_values, t)
-    comm = window_commutations(seg, t_a, t_b)
+    comm, energy = window_switching(m, seg, t_a, t_b, e_sw)
     # one phase sample per sub-interval (they are at most about 0.25 rad of rotation long)
     return metrics_from_samples(t, w, torque, t_ref, i_s, psi_s, flux_ref, comm, t_b - t_a, GAUSS_X.size, flux,
-                                switching_energy(m, seg, t_a, t_b, e_sw))
+                                energy)

@@ -31,12 +31,10 @@ scenario it will run; errors name the place in the file (``controllers[1].range`
 
 from __future__ import annotations
 
-import copy
 import functools
 import itertools
 import math
 import numbers
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Optional
@@ -44,8 +42,8 @@ from typing import Any, Optional
 import tomli_w
 
 from ..common.errors import DtclabInputError
-from .scenario import _drop_none, dotted_get, validate_document, with_overrides
-from .sweepspec import _check_keys, _digest, _expand, point_scenario
+from .scenario import dotted_get, validate_document, with_overrides
+from .sweepspec import _check_keys, _digest, _expand, metrics_base, point_scenario, read_document
 
 #: Top-level tables of a compare file.
 TOP_KEYS = ("base", "compare", "controllers", "axes")
@@ -298,26 +296,8 @@ def load_compare(source: "str | Path | dict") -> Compare:
         One line naming the offending place: unknown keys or kinds, a knob that is not a
         continuous number, an empty range, invalid values at any operating point.
     """
-    if isinstance(source, dict):
-        doc = copy.deepcopy(source)
-    else:
-        path = Path(source)
-        if not path.is_file():
-            raise DtclabInputError("compare", f"file not found: {path}")
-        try:
-            doc = tomllib.loads(path.read_text(encoding="utf-8"))
-        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-            raise DtclabInputError("compare", f"{path} is not valid TOML: {exc}") from None
-    for key in doc:
-        if key not in TOP_KEYS:
-            raise DtclabInputError(str(key), f"unknown key; allowed here: {', '.join(TOP_KEYS)}")
-    base = doc.get("base", {})
-    if not isinstance(base, dict):
-        raise DtclabInputError("base", "must be a table (a scenario)")
-    try:
-        base_doc = _drop_none(validate_document(with_overrides(base, {"output.dt": 0.0})).model_dump())
-    except DtclabInputError as exc:
-        raise DtclabInputError(f"base.{exc.key}", exc.message) from None
+    doc = read_document(source, "compare", TOP_KEYS)
+    base_doc = metrics_base(doc)
     settings = _compare_table(doc)
     if "axes" in doc:
         ops, _ = _expand({"axes": doc["axes"]})

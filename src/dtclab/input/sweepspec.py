@@ -136,6 +136,37 @@ def _check_keys(keys: list, where: str) -> None:
                 raise DtclabInputError(f"{where}.{a}", f"overlaps {b}: set the table or its entry, not both")
 
 
+def read_document(source: "str | Path | dict", name: str, top_keys: tuple) -> dict:
+    """A sweep or compare file (or an already-parsed document, copied) as a dict whose top-level
+    keys are among ``top_keys``; errors name ``name`` (the file) or the unknown key."""
+    if isinstance(source, dict):
+        doc = copy.deepcopy(source)
+    else:
+        path = Path(source)
+        if not path.is_file():
+            raise DtclabInputError(name, f"file not found: {path}")
+        try:
+            doc = tomllib.loads(path.read_text(encoding="utf-8"))
+        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+            raise DtclabInputError(name, f"{path} is not valid TOML: {exc}") from None
+    for key in doc:
+        if key not in top_keys:
+            raise DtclabInputError(str(key), f"unknown key; allowed here: {', '.join(top_keys)}")
+    return doc
+
+
+def metrics_base(doc: dict) -> dict:
+    """The document's ``[base]`` scenario, validated, with ``output.dt = 0`` (many runs store
+    metrics only: no dense output); errors name ``base.<key>``."""
+    base = doc.get("base", {})
+    if not isinstance(base, dict):
+        raise DtclabInputError("base", "must be a table (a scenario)")
+    try:
+        return _drop_none(validate_document(with_overrides(base, {"output.dt": 0.0})).model_dump())
+    except DtclabInputError as exc:
+        raise DtclabInputError(f"base.{exc.key}", exc.message) from None
+
+
 def load_sweep(source: "str | Path | dict") -> Sweep:
     """Read and validate a sweep file (or an already-parsed document).
 
@@ -147,28 +178,8 @@ def load_sweep(source: "str | Path | dict") -> Sweep:
     DtclabInputError
         One line naming the offending key: unknown keys, empty or non-list axes, invalid values.
     """
-    if isinstance(source, dict):
-        doc = copy.deepcopy(source)
-    else:
-        path = Path(source)
-        if not path.is_file():
-            raise DtclabInputError("sweep", f"file not found: {path}")
-        try:
-            doc = tomllib.loads(path.read_text(encoding="utf-8"))
-        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-            raise DtclabInputError("sweep", f"{path} is not valid TOML: {exc}") from None
-    for key in doc:
-        if key not in _TOP_KEYS:
-            raise DtclabInputError(str(key), f"unknown key; allowed here: {', '.join(_TOP_KEYS)}")
-    base = doc.get("base", {})
-    if not isinstance(base, dict):
-        raise DtclabInputError("base", "must be a table (a scenario)")
-    base = with_overrides(base, {"output.dt": 0.0})  # sweeps store metrics only: no dense output
-    try:
-        base_sc = validate_document(base)
-    except DtclabInputError as exc:
-        raise DtclabInputError(f"base.{exc.key}", exc.message) from None
-    base_doc = _drop_none(base_sc.model_dump())
+    doc = read_document(source, "sweep", _TOP_KEYS)
+    base_doc = metrics_base(doc)
     if ("axes" in doc) == ("points" in doc):
         raise DtclabInputError("sweep", "give either [axes] (a grid) or [[points]] (an explicit list), exactly one")
     overrides, where = _expand(doc)

@@ -55,8 +55,10 @@ def phase_currents(i_s: complex):
 
 
 @numba.njit(cache=True)
-def switching_energy(m, seg, t_a: float, t_b: float, e_sw: float) -> float:
-    """Switching energy [J] of the leg commutations at segment boundaries ``t_a <= t < t_b``.
+def window_switching(m, seg, t_a: float, t_b: float, e_sw: float):
+    """Leg commutations at segment boundaries ``t_a <= t < t_b`` (the window is half-open like a
+    period: the bits that differ between consecutive switching states) and their switching
+    energy [J].
 
     Parameters
     ----------
@@ -65,25 +67,27 @@ def switching_energy(m, seg, t_a: float, t_b: float, e_sw: float) -> float:
     seg : ndarray (SEGMENT_DTYPE)
         The recorded exact solution.
     t_a, t_b : float
-        Window [s] (half-open, as :func:`dtclab.engine.metrics.window_commutations`).
+        Window [s].
     e_sw : float
         Energy per commutation per ampere and volt [J/(A·V)].
+
+    Returns
+    -------
+    (int, float)
+        Commutations, energy [J].
     """
+    count = 0
     energy = 0.0
     for i in range(1, seg.shape[0]):
         r = seg[i]
-        if not (t_a <= r.t < t_b):
-            continue
         changed = r.state ^ seg[i - 1].state
-        if changed == 0:
+        if changed == 0 or not (t_a <= r.t < t_b):
             continue
         ia, ib, ic = phase_currents(stator_current(m, r.psi_s, r.psi_r))
         amps = 0.0
-        if changed & 4:  # bit 2: leg a (state = 4·Sa + 2·Sb + Sc)
-            amps += abs(ia)
-        if changed & 2:
-            amps += abs(ib)
-        if changed & 1:
-            amps += abs(ic)
+        for bit, i_x in ((4, ia), (2, ib), (1, ic)):  # state = 4·Sa + 2·Sb + Sc
+            if changed & bit:
+                amps += abs(i_x)
+                count += 1
         energy += e_sw * r.vdc * amps
-    return energy
+    return count, energy

@@ -24,7 +24,6 @@ physics — this runs the comparison, about ten seconds on two cores::
 from __future__ import annotations
 
 import shutil
-import sys
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -34,7 +33,7 @@ from ..figures.tradeoff import file_name, write_figures
 from ..input.comparespec import load_compare
 from ..runs.comparison import Comparison
 from ..runs.compare import run_compare
-from .readme import begin_marker, splice
+from .readme import begin_marker, regenerate, splice
 from .verdicts import ordering
 
 NAME = "compare-family"
@@ -159,12 +158,7 @@ def update(readme: Path, workers: int = 2) -> None:
 
 
 def main(argv: "list[str] | None" = None) -> int:
-    args = sys.argv[1:] if argv is None else argv
-    if len(args) != 1:
-        print(f"usage: {COMMAND}", file=sys.stderr)
-        return 2
-    update(Path(args[0]))
-    return 0
+    return regenerate(argv, COMMAND, update)
 
 
 if __name__ == "__main__":

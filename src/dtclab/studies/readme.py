@@ -72,13 +72,18 @@ def update(readme: Path) -> None:
         tmp_file.write_text(text, encoding="utf-8")
 
 
-def main(argv: "list[str] | None" = None) -> int:
+def regenerate(argv: "list[str] | None", command: str, update_readme) -> int:
+    """The command line of a README generator: one argument, the README's path."""
     args = sys.argv[1:] if argv is None else argv
     if len(args) != 1:
-        print(f"usage: {COMMAND}", file=sys.stderr)
+        print(f"usage: {command}", file=sys.stderr)
         return 2
-    update(Path(args[0]))
+    update_readme(Path(args[0]))
     return 0
+
+
+def main(argv: "list[str] | None" = None) -> int:
+    return regenerate(argv, COMMAND, update)
 
 
 if __name__ == "__main__":
