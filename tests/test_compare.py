@@ -164,13 +164,19 @@ def _write(path: Path, doc: dict) -> Path:
     return path
 
 
-@pytest.mark.parametrize("what", ["unknown kind", "unreachable range", "bad --at"])
+@pytest.mark.parametrize("what", ["unknown kind", "knob not numeric", "empty range", "unreachable range", "bad --at"])
 def test_the_command_refuses_bad_input_in_one_line_exit_2_and_writes_nothing(tmp_path, what):
     doc = _doc()
     extra = []
     if what == "unknown kind":
         doc["controllers"] = [{**HYSTERESIS, "control.kind": "fast"}, DUTY]
         key = "controllers[0].control.kind"
+    elif what == "knob not numeric":
+        doc["controllers"] = [HYSTERESIS, {**DUTY, "knob": "control.estimator"}]
+        key = "controllers[1].knob"
+    elif what == "empty range":
+        doc["controllers"] = [{**HYSTERESIS, "range": [1e-4, 1e-5]}, DUTY]
+        key = "controllers[0].range"
     elif what == "unreachable range":  # a Kang–Sul period this long switches below 800 Hz at both ends
         doc["controllers"] = [HYSTERESIS, {**DUTY, "range": [1.5e-3, 3e-3]}]
         key = "controllers[1].range"
@@ -185,6 +191,12 @@ def test_the_command_refuses_bad_input_in_one_line_exit_2_and_writes_nothing(tmp
     if what == "unreachable range":
         assert "does not reach the requested 800–4000 Hz" in lines[0] and "operation.speed_rpm = 700" in lines[0]
     assert not out.exists() and sorted(p.name for p in tmp_path.iterdir()) == ["c.toml"]
+
+
+def test_the_stored_compare_file_is_the_same_comparison(small):
+    spec = load_compare(_doc())
+    again = load_compare(small.directory / "compare.toml")
+    assert again.fingerprint == spec.fingerprint and again.curves == spec.curves
 
 
 def test_a_different_comparison_is_refused_and_the_same_one_resumes_without_computing(small, tmp_path):

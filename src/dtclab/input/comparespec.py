@@ -117,11 +117,6 @@ class Curve:
         """The dotted-key overrides of the base for the run at knob ``value``."""
         return {**self.controller.fixed, **self.operating_point, self.controller.knob: value}
 
-    def label(self) -> str:
-        """``predictive @ operation.speed_rpm = 700``."""
-        op = ", ".join(f"{k} = {v}" for k, v in self.operating_point.items())
-        return f"{self.controller.name}" + (f" @ {op}" if op else "")
-
 
 @dataclass(frozen=True)
 class Compare:

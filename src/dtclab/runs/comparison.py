@@ -71,8 +71,7 @@ class Comparison:
 
     def op_label(self, j: int) -> str:
         """``operation.speed_rpm = 700`` (or ``all runs`` without axes)."""
-        op = self.meta["operating_points"][j]
-        return ", ".join(f"{k} = {v}" for k, v in op.items()) or "all runs"
+        return _op_text(self.meta["operating_points"][j])
 
     def fixed(self, name: str) -> dict:
         """The fixed scenario keys of controller ``name``."""
@@ -81,6 +80,10 @@ class Comparison:
     def front(self, curve: int, basis: str, metric: str) -> list:
         """The front rows of one curve, ascending in ``basis``."""
         return [r for r in self.fronts if r["curve"] == curve and r["front_x"] == basis and r["front_y"] == metric]
+
+
+def _op_text(op: dict) -> str:
+    return ", ".join(f"{k} = {v}" for k, v in op.items()) or "all runs"
 
 
 def _meta(spec) -> dict:
@@ -160,10 +163,6 @@ def _fmt(v: Optional[float]) -> str:
     if v is None or not math.isfinite(v):
         return "–"
     return f"{v:.4g}"
-
-
-def _op_text(op: dict) -> str:
-    return ", ".join(f"{k} = {v}" for k, v in op.items()) or "all runs"
 
 
 def markdown(tables: dict) -> str:
