@@ -146,6 +146,7 @@ def test_the_table_files_hold_the_readings(small):
     (lambda d: d["axes"].update({"control.kind": ["shyu"]}), "axes.control.kind", "[[controllers]]"),
     (lambda d: d["axes"].update({"operation.torque_ref": [10.0, 500.0]}), "axes.operation.torque_ref", "pull-out"),
     (lambda d: d.update({"controllers": []}), "controllers", "non-empty"),
+    (lambda d: d["axes"].update({"operation.speed_rpm": [700, 1300, 700]}), "axes.operation.speed_rpm", "twice"),
 ])
 def test_bad_compare_files_get_one_line_named_errors(change, key, fragment):
     doc = _doc()

@@ -299,6 +299,10 @@ def load_compare(source: "str | Path | dict") -> Compare:
         axis_keys = tuple(doc["axes"])
         if "control.kind" in axis_keys:
             raise DtclabInputError("axes.control.kind", "the controllers set control.kind: list each as [[controllers]]")
+        for key, values in doc["axes"].items():
+            seen = [_digest(v) for v in values]
+            if len(set(seen)) < len(seen):
+                raise DtclabInputError(f"axes.{key}", f"lists a value twice ({values!r}): each operating point once")
     else:
         ops, axis_keys = [{}], ()
     entries = doc.get("controllers")
