@@ -1,90 +1,88 @@
-"""A controller written in plain Python: finite-set model-predictive torque control (FS-MPTC).
+"""A controller compiled with numba, run by dtclab at compiled speed: finite-set MPTC.
 
-Not from the two papers — an example of the `dtclab.Controller` protocol. Each period the
-controller estimates the stator flux (voltage model), predicts torque and flux at the end of the
-*next* period for each of the seven voltage vectors with its own machine model, and picks the
-vector with the lowest cost ``(ΔT/T_nom)² + λ (Δψ/ψ_nom)²``. It sees only what a DSP sees.
+An example of `dtclab.CompiledController` (the plain-Python version of the same controller is
+`examples/mpc_python.py`; dtclab's built-in, with horizon N and a switching penalty, is
+`control.kind = "mptc"`). The controller is one `@numba.njit` function with the arguments every
+built-in controller takes, over a state record declared here; it uses dtclab's compiled building
+blocks (the voltage-model flux estimator, the controller-model cache and exact one-period
+prediction of ``dtclab.control.prediction``) and sees only what a DSP sees.
 
-    python examples/mpc_controller.py          # compares it with conventional DTC at 1300 rpm
+Each period: estimate the flux at the sample, predict the model state to the start of the
+applied period through the vector in flight (``delay = 1``), then try the seven vectors for one
+period and keep the one of lowest ``((T* − T̂)/T_nom)² + λ_ψ ((ψ* − |ψ̂_s|)/ψ_nom)²``
+(``λ_ψ = control.flux_weight``).
+
+    python examples/mpc_controller.py      # compares it with dtclab's built-in MPTC and conventional DTC
 """
 
 from __future__ import annotations
 
-import cmath
-import math
+import time
+
+import numba
+import numpy as np
 
 import dtclab
-from dtclab.model.machine import MachineParams
-from dtclab.model.propagation import propagate, torque
+from dtclab.common.records import CONTROLLER_STATE_FIELDS, ESTIMATOR_FIELDS
+from dtclab.control.estimators import estimate_flux, rotor_flux_from
+from dtclab.control.prediction import advance_period, free_response, refresh_speed
+from dtclab.model.inverter import vector_voltage
+
+#: The controller's memory: the fields dtclab's flux estimator (``ESTIMATOR_FIELDS``) and model
+#: cache (``pc_*``: the one-period transition matrix and forced response of the controller's model
+#: at the last speed) work on, and the voltage of the plan in flight.
+_USED = ESTIMATOR_FIELDS + ("pc_ready", "pc_omega", "pc_modes", "pc_gain", "pc_phi", "pc_force")
+MPC_STATE = np.dtype([f for f in CONTROLLER_STATE_FIELDS if f[0] in _USED] + [("u_flight", np.complex128)])
 
 
-class FiniteSetMPC:
-    """FS-MPTC with one-period delay compensation.
+@numba.njit(cache=True)
+def mpc_step(cp, cs, k, torque_ref, smp, vdc, omega_m, plan_prev, plan_cur, plan_out, log_row):
+    """One period of FS-MPTC; ``cp`` is dtclab's ``ControlParams`` of the scenario."""
+    m = cp.model
+    psi_s = estimate_flux(cp, cs, smp, vdc, plan_prev, plan_cur)
+    psi_r = rotor_flux_from(m, psi_s, smp.i_s[0])
+    refresh_speed(cp, cs, m.pp * omega_m)  # recomputes the model's matrices only when the speed changed
+    if cp.delay == 1:  # through the vector in flight
+        psi_s, psi_r = advance_period(cs, psi_s, psi_r, cs.u_flight)
+    free_s, free_r = free_response(cs, psi_s, psi_r)
+    best = 0
+    best_cost = np.inf
+    for v in range(7):  # the end of the next period under each vector
+        u = vector_voltage(v, vdc)
+        ps = free_s + cs.pc_force[0] * u
+        e_t = (torque_ref - m.kt * (ps * np.conj(free_r + cs.pc_force[1] * u)).imag) / cp.torque_nom
+        e_f = (cp.flux_ref - abs(ps)) / cp.flux_nom
+        cost = e_t * e_t + cp.flux_weight * e_f * e_f
+        if cost < best_cost:
+            best = v
+            best_cost = cost
+    plan_out.vec[0] = best
+    plan_out.dur[0] = cp.ts
+    plan_out.n = 1
+    cs.u_flight = vector_voltage(best, vdc)
+    log_row.vector = best
+    log_row.cost = best_cost
 
-    Parameters
-    ----------
-    machine : MachineParams
-        The controller's model of the machine.
-    flux_ref : float
-        Stator-flux reference [Wb].
-    weight : float
-        λ, weight of the flux error against the torque error [-].
-    """
 
-    sample_times = (0.0,)
-    delay = 1
-
-    def __init__(self, machine: MachineParams, flux_ref: float, weight: float = 1.0) -> None:
-        self.m = machine.model()
-        self.params = machine
-        self.flux_ref = flux_ref
-        self.weight = weight
-
-    def reset(self, ts: float, n_periods: int) -> None:
-        self.ts = ts
-        self.psi = None  # flux estimate at the last sample [Wb]
-        self.i_prev = 0j
-        self.u_applied = 0j  # voltage of the plan running now
-        self.u_next = 0j  # voltage of the plan decided last period (runs in the next one)
-
-    def _volts(self, k: int, vdc: float) -> complex:
-        return 0j if k == 0 else 2 / 3 * vdc * cmath.exp(1j * (k - 1) * math.pi / 3)
-
-    def plan(self, meas: dtclab.Measurement) -> list[tuple[int, float]]:
-        i_s = complex(meas.i_s[0])
-        rs = self.params.Rs
-        if self.psi is None:  # start-up: the run starts at the plant's steady state
-            self.psi = complex(meas.psi_s_true[0])
-        else:  # voltage model: ∫(u − Rs i) dt over the last period (trapezoid)
-            self.psi += (self.u_applied - rs * 0.5 * (self.i_prev + i_s)) * self.ts
-        self.i_prev = i_s
-        self.u_applied, u_now = self.u_next, self.u_next
-        # the controller's model state at the sample, then through the plan already running
-        m = self.m
-        psi_r = (i_s - m.cs_s * self.psi) / m.cs_r
-        w = self.params.pp * meas.speed
-        ps1, pr1 = propagate(m, w, self.psi, psi_r, u_now, self.ts)
-        best, best_cost = 0, math.inf
-        for k in range(7):
-            ps2, pr2 = propagate(m, w, ps1, pr1, self._volts(k, meas.vdc), self.ts)
-            e_t = (meas.torque_ref - torque(m, ps2, pr2)) / self.params.T_nom
-            e_f = (self.flux_ref - abs(ps2)) / self.params.psi_nom
-            cost = e_t * e_t + self.weight * e_f * e_f
-            if cost < best_cost:
-                best, best_cost = k, cost
-        self.u_next = self._volts(best, meas.vdc)
-        return [(best, self.ts)]
+#: The controller, ready for ``dtclab.simulate(scenario, controller=COMPILED_MPC)``.
+COMPILED_MPC = dtclab.CompiledController(step=mpc_step, state_dtype=MPC_STATE, plan_segments=1)
 
 
 def main() -> None:
-    sc = dtclab.load_scenario(None, {"operation.duration": 0.1, "operation.settle": 0.05, "output.dt": 0.0})
-    mpc = FiniteSetMPC(sc.controller_machine(), sc.flux_ref)
-    res = dtclab.simulate(sc, controller=mpc)
-    conv = dtclab.simulate(sc)
-    for name, r in (("conventional DTC", conv), ("FS-MPTC (plain Python)", res)):
-        m = r.metrics
-        print(f"{name:24s} ripple factor {100 * m['ripple_factor']:5.1f} %  mean torque {m['torque_mean']:6.2f} N·m  "
-              f"switching {m['switching_frequency_hz']:6.0f} Hz")
+    sc = dtclab.load_scenario(None, {"operation.duration": 0.2, "operation.settle": 0.1, "output.dt": 0.0})
+    runs = {"conventional DTC": lambda: dtclab.simulate(sc),
+            "built-in MPTC (N = 1)": lambda: dtclab.simulate(sc.model_copy(
+                update={"control": sc.control.model_copy(update={"kind": "mptc"})})),
+            "compiled user MPC": lambda: dtclab.simulate(sc, controller=COMPILED_MPC)}
+    for name, run in runs.items():
+        m = run().metrics  # (compiles or loads the cache)
+        per_period = np.inf
+        for _ in range(5):  # best of five: the machine may be shared
+            t0 = time.perf_counter()
+            run()
+            per_period = min(per_period, (time.perf_counter() - t0) / sc.n_periods)
+        print(f"{name:22s} ripple factor {100 * m['ripple_factor']:5.1f} %  mean torque {m['torque_mean']:6.2f} N·m  "
+              f"switching {m['switching_frequency_hz']:6.0f} Hz  {per_period * 1e6:5.2f} us per period (with metrics)")
 
 
 if __name__ == "__main__":

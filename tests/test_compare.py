@@ -213,6 +213,43 @@ def test_a_different_comparison_is_refused_and_the_same_one_resumes_without_comp
     assert again.tables["bases"][0]["at"] == [1500.0]  # the table at other frequencies, from the same runs
 
 
+def test_a_compare_directory_is_as_safe_as_a_sweep_directory(small, tmp_path, monkeypatch):
+    """Its manifest lists every file it holds; run, tune, reproduce and sweep refuse it (nothing
+    changed); a file added by hand survives a resume and keeps it refused; compare refuses a run's
+    or a sweep's directory before computing anything."""
+    import shutil
+
+    from dtclab.common.outdir import foreign_entries, read_marker
+    from test_result_dirs import SWEEP, TUNE, _refused, _sweep_dir, forbid_computing
+
+    from _cli import SHORT
+
+    d = tmp_path / "C"
+    shutil.copytree(small.directory, d)
+    write_report(d)
+    manifest = read_marker(d)
+    assert manifest["kind"] == "compare" and foreign_entries(d, manifest) == []
+    assert {"store.sqlite", "results.parquet", "fronts.parquet", "table.md", "report.html",
+            "ripple_factor-vs-switching_frequency_hz.png"} <= set(manifest["files"])
+    _sweep_dir(tmp_path / "S")
+    (tmp_path / "S.toml").write_text(__import__("tomli_w").dumps(SWEEP), encoding="utf-8")
+    forbid_computing(monkeypatch)
+    monkeypatch.setattr("dtclab.runs.compare.simulate", forbid_computing)  # (any call fails: wrong arguments)
+    for command in (["run", *SHORT], ["tune", *SHORT, *TUNE]):
+        _refused([*command, "--out", d], tmp_path, "compare", "never replaces")
+    _refused(["reproduce", "--out", d], tmp_path, "inside", "dtclab compare")
+    _refused(["sweep", tmp_path / "S.toml", "--workers", "0", "--out", d], tmp_path, "dtclab compare",
+             "a sweep needs a directory of its own")
+    compare_file = _write(tmp_path / "c.toml", _doc())
+    _refused(["compare", compare_file, "--workers", "0", "--out", tmp_path / "S"], tmp_path, "dtclab sweep",
+             "a compare needs a directory of its own")
+    (d / "notes.txt").write_text("mine", encoding="utf-8")
+    again = run_compare(load_compare(compare_file), d, workers=0)  # everything is stored: nothing computed
+    assert (d / "notes.txt").read_text(encoding="utf-8") == "mine" and len(again.rows) == len(small.rows)
+    assert foreign_entries(d, read_marker(d)) == ["notes.txt"]
+    _refused(["run", *SHORT, "--out", d], tmp_path, "compare", "never replaces")
+
+
 def test_a_dask_cluster_gives_the_same_comparison(small, tmp_path):
     from distributed import LocalCluster
 
@@ -246,7 +283,7 @@ def test_killed_and_resumed_it_computes_only_what_is_missing_and_gives_the_same_
     else:
         proc.send_signal(sig)  # the command alone: it ends its workers and keeps what they finished
         _, err = proc.communicate(timeout=60)
-        assert proc.returncode == 130 and "interrupted" in err and len([ln for ln in err.splitlines() if ln.strip()]) == 1
+        assert proc.returncode == 143 and "interrupted" in err and len([ln for ln in err.splitlines() if ln.strip()]) == 1
     partial = _committed(out / "store.sqlite")
     assert 0 < partial < 20 and not (out / "results.parquet").exists()
     with pytest.raises(DtclabInputError, match=r"unfinished comparison \(\d+ runs stored\): run the same `dtclab compare`"):

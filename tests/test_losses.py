@@ -12,7 +12,7 @@ from scipy.integrate import solve_ivp
 import dtclab
 from dtclab.model.losses import E_SW_DEFAULT
 
-from test_plant import _ode
+from reference_models import current_ode
 
 A = np.exp(2j * np.pi / 3)
 #: Rows: Re and Im of 2/3 (x_a + a x_b + a² x_c), and x_a + x_b + x_c = 0.
@@ -49,7 +49,7 @@ def _reference_loss(res, e_sw: float) -> tuple[float, int]:
                 if before[leg] != after[leg]:
                     energy += e_sw * r["vdc"] * abs(phases[leg])
                     count += 1
-        sol = solve_ivp(_ode(p, r["omega_e"], _voltage(int(r["state"]), r["vdc"])), (0.0, r["dt"]), y,
+        sol = solve_ivp(current_ode(p, r["omega_e"], _voltage(int(r["state"]), r["vdc"])), (0.0, r["dt"]), y,
                         method="DOP853", rtol=1e-12, atol=1e-12)
         y = sol.y[:, -1]
     return energy / (t_b - t_a), count

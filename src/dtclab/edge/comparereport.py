@@ -21,8 +21,8 @@ from ..common.errors import DtclabInputError
 from ..engine.metrics import METRIC_KEYS, METRIC_UNITS
 from ..figures.sweeplayout import Layout
 from ..figures.sweeptable import SweepTable
-from ..figures.tradeoff import describe, file_name, tradeoff_figure
-from ..runs.comparison import RESULTS, TABLE_MD, Comparison, load
+from ..figures.tradeoff import describe, tradeoff_figure
+from ..runs.comparison import RESULTS, TABLE_MD, Comparison, figure_name, load
 from ..runs.tradeoff import BASES, TRADE_METRICS
 from .explorer import explorer_html, set_argument
 from .report import TABLE_ROWS, ReportProgress, _img, _markdown, _palette_png, _pre, _table, plt, stepper
@@ -98,7 +98,7 @@ def compare_body(d: Path, progress: Optional[ReportProgress] = None) -> str:
     for basis in BASES:
         for metric in TRADE_METRICS:
             step(f"figure of {metric} against {basis}")
-            png = d / file_name(basis, metric)
+            png = d / figure_name(basis, metric)
             if png.is_file():
                 data = png.read_bytes()
             else:  # drawn by `dtclab compare`; drawn here where it is missing

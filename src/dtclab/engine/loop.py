@@ -7,6 +7,13 @@ switching state, speed), and the samples are handed to the controller:
 * ``delay = 1`` (a DSP): the samples of period k produce plan k+1;
 * ``delay = 0`` (ideal): the single sample at ``t_k`` produces plan k, applied at once.
 
+With a real inverter (:mod:`dtclab.model.converter`: dead time, threshold voltage) segments are
+also split at every inverter event — each command and each end of blanking — so the voltage is
+constant on every piece and propagation stays exact; each segment records the commanded state
+(commutation counts are those of the commands) and the voltage actually applied. Commands shorter
+than ``inverter.min_pulse`` are merged into their predecessor before the period runs
+(:mod:`dtclab.model.pulses`). With the ideal inverter the engine takes its original fast path.
+
 The recorded segments *are* the exact piecewise solution: dense output and metrics are evaluated
 from them afterwards (:mod:`dtclab.engine.trajectory`), so the hot loop does nothing else. Per-period
 functions take records, not arrays (see :mod:`dtclab.common.records`).
@@ -14,41 +21,67 @@ functions take records, not arrays (see :mod:`dtclab.common.records`).
 
 from __future__ import annotations
 
+import math
+
 import numba
 
 from ..control.dispatch import controller_step
-from ..model.inverter import resolve_state, state_voltage
+from ..model.converter import next_blank_end, pole_voltage, shift_blanking, start_blanking, take_signs
+from ..model.inverter import plan_segment_end, resolve_state, state_voltage
 from ..model.mechanics import advance_coupled
 from ..model.propagation import equilibrium_gain, modes, stator_current, step, transition_from
+from ..model.pulses import drop_short_pulses
 from ..model.sensing import measure_current
 
 
 @numba.njit(cache=True, inline="always")
-def _advance(m, mech, p, seg, t0: float, h: float, state: int, vdc: float, ts: float, phi_ts, gain, md) -> None:
-    """Propagate the plant state ``p`` over [t0, t0 + h) under ``state`` and record the segment."""
-    u = state_voltage(state, vdc)
+def _advance(m, mech, p, seg, t0: float, h: float, state: int, u: complex, vdc: float, ts: float, phi_ts, gain, md,
+             dcache) -> None:
+    """Propagate the plant state ``p`` over [t0, t0 + h) under the voltage ``u`` (commanded ``state``)
+    and record the segment. ``dcache`` holds two more lengths with their transition matrices
+    (:func:`dead_time_cache`)."""
     psi_s = p.psi_s
     psi_r = p.psi_r
     if mech.enabled:
         new_s, new_r, w_end, omega_e = advance_coupled(m, mech, psi_s, psi_r, p.omega_m, u, h)
         p.omega_m = w_end
-    elif h == ts:
-        omega_e = mech.pp * p.omega_m
-        new_s, new_r = step(psi_s, psi_r, u, phi_ts, gain)
     else:
         omega_e = mech.pp * p.omega_m
-        new_s, new_r = step(psi_s, psi_r, u, transition_from(m, md, h), gain)
+        if h == ts:
+            phi = phi_ts
+        elif h == dcache[0]:
+            phi = dcache[1]
+        elif h == dcache[2]:
+            phi = dcache[3]
+        else:
+            phi = transition_from(m, md, h)
+        new_s, new_r = step(psi_s, psi_r, u, phi, gain)
     r = seg[p.n_segments]
     r.t = t0
     r.dt = h
     r.state = state
     r.vdc = vdc
     r.omega_e = omega_e
+    r.u = u
     r.psi_s = psi_s
     r.psi_r = psi_r
     p.n_segments += 1
     p.psi_s = new_s
     p.psi_r = new_r
+
+
+#: The shaft has run away beyond this speed [rad/s]: the largest ``operation.speed_rpm`` a scenario
+#: may give (1e5 rpm). A run stops there (:func:`plant_state_ok`).
+RUNAWAY_SPEED = 1e5 * 2.0 * math.pi / 60.0
+
+
+@numba.njit(cache=True, inline="always")
+def plant_state_ok(p) -> bool:
+    """False once the plant state is not finite (NaN compares false) or the speed is beyond
+    :data:`RUNAWAY_SPEED`: the run has diverged."""
+    x = p.psi_s.real * p.psi_s.real + p.psi_s.imag * p.psi_s.imag + p.psi_r.real * p.psi_r.real \
+        + p.psi_r.imag * p.psi_r.imag
+    return x < math.inf and abs(p.omega_m) <= RUNAWAY_SPEED
 
 
 @numba.njit(cache=True, inline="always")
@@ -62,49 +95,115 @@ def take_sample(m, sens, p, smp, j: int) -> None:
 
 
 @numba.njit(cache=True, inline="always")
-def execute_period(k: int, m, mech, sens, vdc: float, ts: float, delay: int, smp, plan, p, seg,
-                   phi_ts, gain, md) -> None:
+def _ideal_segment(k: int, m, mech, sens, vdc: float, ts: float, smp, p, seg, t_in: float, t_end: float, j: int,
+                   state: int, phi_ts, gain, md, dcache):
+    """One plan segment ``[t_in, t_end)`` with an ideal inverter, split at the sample instants only.
+    Returns the new ``(t_in, j)`` (time reached, next sample)."""
+    t_k = k * ts
+    ns = smp.n
+    p.switch_state = state
+    u = state_voltage(state, vdc)
+    while j < ns and smp.t[j] < t_end:
+        if smp.t[j] > t_in:
+            _advance(m, mech, p, seg, t_k + t_in, smp.t[j] - t_in, state, u, vdc, ts, phi_ts, gain, md, dcache)
+            t_in = smp.t[j]
+        take_sample(m, sens, p, smp, j)
+        j += 1
+    if t_end > t_in:
+        _advance(m, mech, p, seg, t_k + t_in, t_end - t_in, state, u, vdc, ts, phi_ts, gain, md, dcache)
+        t_in = t_end
+    return t_in, j
+
+
+@numba.njit(cache=True, inline="always")
+def _event_segment(k: int, m, mech, sens, inv, vdc: float, ts: float, smp, p, seg, t_in: float, t_end: float,
+                   j: int, state: int, phi_ts, gain, md, dcache):
+    """One plan segment ``[t_in, t_end)`` with dead time and threshold voltage
+    (:mod:`dtclab.model.converter`), split at every inverter event and sample instant.
+
+    The command at ``t_in`` is an inverter event: the current signs are taken and the legs it
+    changes are blanked (not at t = 0); every end of blanking is another (signs taken again).
+    Between two events every pole voltage is constant. Blanking ends are offsets from the period
+    start and may lie beyond it (carried into the next period). Returns the new ``(t_in, j)``.
+    """
+    t_k = k * ts
+    ns = smp.n
+    take_signs(p, stator_current(m, p.psi_s, p.psi_r))
+    if inv.dead_time > 0.0 and p.n_segments > 0:  # nothing is blanked at t = 0
+        start_blanking(p, inv.dead_time, p.switch_state, state, t_in)
+    p.switch_state = state
+    while t_in < t_end:
+        t_next = t_end
+        t_blank = next_blank_end(p, t_in)
+        if t_blank < t_next:
+            t_next = t_blank
+        if j < ns and smp.t[j] < t_next:
+            t_next = smp.t[j]
+        if t_next > t_in:
+            u = pole_voltage(p, inv.v_th, vdc, t_in)
+            _advance(m, mech, p, seg, t_k + t_in, t_next - t_in, state, u, vdc, ts, phi_ts, gain, md, dcache)
+            t_in = t_next
+        if t_blank == t_in:  # an end of blanking: an inverter event
+            take_signs(p, stator_current(m, p.psi_s, p.psi_r))
+        while j < ns and smp.t[j] <= t_in:
+            take_sample(m, sens, p, smp, j)
+            j += 1
+    return t_in, j
+
+
+@numba.njit(cache=True, inline="always")
+def execute_period(k: int, m, mech, sens, inv, vdc: float, ts: float, delay: int, smp, plan, p, seg,
+                   phi_ts, gain, md, dcache) -> None:
     """Apply ``plan`` over ``[t_k, t_{k+1})``, taking the scheduled samples when ``delay = 1``.
 
     Parameters
     ----------
     k : int
         Period index.
-    m, mech, sens : ElectricalModel, MechanicalParams, SensorParams
+    m, mech, sens, inv : ElectricalModel, MechanicalParams, SensorParams, InverterParams
     vdc, ts : float
         DC-link voltage [V], period [s].
     delay : int
         With 0 the samples were taken at t_k before the plan was made; none are taken here.
     smp, plan, p : records
-        Samples (written), the plan of period k, the plant state (advanced).
+        Samples (written), the plan of period k (rewritten when ``inv.min_pulse`` drops a
+        command), the plant state (advanced).
     seg : ndarray (SEGMENT_DTYPE)
         Segment recording, appended to.
     phi_ts, gain, md : tuples
         Transition matrix for a full period, equilibrium gain and :func:`~dtclab.model.propagation.modes`
         at constant speed (:func:`speed_cache`).
+    dcache : tuple
+        Two more interval lengths and their transition matrices (:func:`dead_time_cache`).
     """
-    t_k = k * ts
-    ns = smp.n
-    j = ns if delay == 0 else 0
+    if inv.min_pulse > 0.0:
+        drop_short_pulses(plan, ts, inv.min_pulse, p.switch_state)
+    j = smp.n if delay == 0 else 0
     t_in = 0.0
-    n = plan.n
-    for s in range(n):
-        t_end = t_in + plan.dur[s] if s < n - 1 else ts
-        if t_end > ts:
-            t_end = ts
+    for s in range(plan.n):
+        t_end = plan_segment_end(plan, s, t_in, ts)
         if t_end <= t_in:
             continue  # an empty segment applies nothing and must not steer the zero-vector choice
         state = resolve_state(plan.vec[s], p.switch_state)
-        p.switch_state = state
-        while j < ns and smp.t[j] < t_end:
-            if smp.t[j] > t_in:
-                _advance(m, mech, p, seg, t_k + t_in, smp.t[j] - t_in, state, vdc, ts, phi_ts, gain, md)
-                t_in = smp.t[j]
-            take_sample(m, sens, p, smp, j)
-            j += 1
-        if t_end > t_in:
-            _advance(m, mech, p, seg, t_k + t_in, t_end - t_in, state, vdc, ts, phi_ts, gain, md)
-            t_in = t_end
+        if inv.events == 0:
+            t_in, j = _ideal_segment(k, m, mech, sens, vdc, ts, smp, p, seg, t_in, t_end, j, state, phi_ts, gain,
+                                     md, dcache)
+        else:
+            t_in, j = _event_segment(k, m, mech, sens, inv, vdc, ts, smp, p, seg, t_in, t_end, j, state, phi_ts,
+                                     gain, md, dcache)
+    if inv.events != 0:
+        shift_blanking(p, ts)
+
+
+@numba.njit(cache=True)
+def dead_time_cache(m, md, inv, ts: float):
+    """``(t_d, Φ(t_d), ts − t_d, Φ(ts − t_d))``: the two pieces of a period whose command changes at
+    its start (hysteresis DTC with dead time), at the speed of ``md``; lengths −1 without dead time."""
+    td = inv.dead_time
+    if inv.events == 0 or not 0.0 < td < ts:
+        phi0 = transition_from(m, md, 0.0)
+        return -1.0, phi0, -1.0, phi0
+    return td, transition_from(m, md, td), ts - td, transition_from(m, md, ts - td)
 
 
 @numba.njit(cache=True)
@@ -116,21 +215,53 @@ def speed_cache(m, mech, omega_m: float, ts: float):
     return transition_from(m, md, ts), equilibrium_gain(m, omega_e), md
 
 
-@numba.njit(cache=True)
-def run_builtin(k_start: int, k_end: int, m, mech, sens, vdc: float, ts: float, delay: int,
-                ref_periods, ref_values, cp, cstate, samples, plans, pst, seg, log) -> None:
-    """Periods ``k_start … k_end − 1`` with a built-in controller: the period loop of DESIGN.md §2.
+@numba.njit(cache=True, inline="always")
+def _plan_fault(plan, ts: float, width: int) -> int:
+    """0 if a compiled user controller's plan is valid, else a code for what is wrong with it:
+    1 segment count outside 1…width, 2 a vector index outside 0…6 (0: a zero vector), 3 a duration negative or not
+    finite, 4 durations that do not sum to ts."""
+    n = plan.n
+    if n < 1 or n > width:
+        return 1
+    total = 0.0
+    for j in range(n):
+        if plan.vec[j] < 0 or plan.vec[j] > 6:
+            return 2
+        d = plan.dur[j]
+        if not (d >= 0.0 and d <= ts):
+            return 3
+        total += d
+    if abs(total - ts) > 1e-9 * ts:
+        return 4
+    return 0
+
+#: Fault code of :func:`_periods` for a shaft that ran away (codes 1–4: :func:`_plan_fault`).
+RUNAWAY = 5
+
+
+@numba.njit(cache=True, inline="always")
+def _periods(step, k_start: int, k_end: int, m, mech, sens, inv, vdc: float, ts: float, delay: int,
+             ref_periods, ref_values, cp, cstate, samples, plans, pst, seg, log, check_width: int):
+    """The period loop of DESIGN.md §2 for the controller ``step`` (the interface of
+    :func:`~dtclab.control.dispatch.controller_step`).
 
     The torque reference is ``ref_values[i]`` from period ``ref_periods[i]`` on (the first period
     that sees each step, :func:`dtclab.input.timeline.first_periods`).
 
-    ``cstate``, ``samples``, ``pst`` are one-record arrays; ``plans`` has one record per period
-    plus one (a delayed decision writes ahead); ``log`` one row per period.
+    With ``check_width > 0`` (a user's compiled controller) every plan is checked
+    (:func:`_plan_fault`) and the controller's log row gets its times and reference.
+
+    Returns ``(-1, 0)``, or ``(k, code)``: the period whose plan was invalid (codes 1–4), or the
+    period after which the shaft ran away (:data:`RUNAWAY`: beyond :data:`RUNAWAY_SPEED`, or a NaN
+    speed) — the loop stops there; one comparison per period. A non-finite flux at constant speed
+    harms nothing inside the loop (no index depends on it) and stays non-finite: the caller checks
+    :func:`plant_state_ok` after each call.
     """
     p = pst[0]
     cs = cstate[0]
     smp = samples[0]
     phi_ts, gain, md = speed_cache(m, mech, p.omega_m, ts)
+    dcache = dead_time_cache(m, md, inv, ts)
     i_ref = 0
     for k in range(k_start, k_end):
         while i_ref + 1 < ref_periods.shape[0] and ref_periods[i_ref + 1] <= k:
@@ -140,10 +271,55 @@ def run_builtin(k_start: int, k_end: int, m, mech, sens, vdc: float, ts: float, 
         if delay == 0:
             for j in range(smp.n):
                 take_sample(m, sens, p, smp, j)
-            controller_step(cp, cs, k, t_ref, smp, vdc, smp.omega_m, prev, plans[k], plans[k], log[k])
-        execute_period(k, m, mech, sens, vdc, ts, delay, smp, plans[k], p, seg, phi_ts, gain, md)
+            step(cp, cs, k, t_ref, smp, vdc, smp.omega_m, prev, plans[k], plans[k], log[k])
+            if check_width > 0:
+                fault = _plan_fault(plans[k], ts, check_width)
+                if fault != 0:
+                    return k, fault
+        execute_period(k, m, mech, sens, inv, vdc, ts, delay, smp, plans[k], p, seg, phi_ts, gain, md, dcache)
+        if not abs(p.omega_m) <= RUNAWAY_SPEED:
+            return k, RUNAWAY
         if delay == 1:
-            controller_step(cp, cs, k, t_ref, smp, vdc, smp.omega_m, prev, plans[k], plans[k + 1], log[k])
+            step(cp, cs, k, t_ref, smp, vdc, smp.omega_m, prev, plans[k], plans[k + 1], log[k])
+            if check_width > 0:
+                fault = _plan_fault(plans[k + 1], ts, check_width)
+                if fault != 0:
+                    return k, fault
+        if check_width > 0:
+            r = log[k]
+            r.t = k * ts + smp.t[smp.n - 1]
+            r.t_apply = (k + delay) * ts
+            r.torque_ref = t_ref
+    return -1, 0
+
+
+@numba.njit(cache=True)
+def run_builtin(k_start: int, k_end: int, m, mech, sens, inv, vdc: float, ts: float, delay: int,
+                ref_periods, ref_values, cp, cstate, samples, plans, pst, seg, log):
+    """Periods ``k_start … k_end − 1`` with a built-in controller: the period loop of DESIGN.md §2.
+
+    ``cstate``, ``samples``, ``pst`` are one-record arrays; ``plans`` has one record per period
+    plus one (a delayed decision writes ahead); ``log`` one row per period. Returns ``(-1, 0)``
+    or ``(k, RUNAWAY)`` (see :func:`_periods`).
+    """
+    return _periods(controller_step, k_start, k_end, m, mech, sens, inv, vdc, ts, delay, ref_periods, ref_values, cp,
+                    cstate, samples, plans, pst, seg, log, 0)
+
+
+@numba.njit(cache=True)
+def run_user(step, k_start: int, k_end: int, m, mech, sens, inv, vdc: float, ts: float, delay: int,
+             ref_periods, ref_values, cp, cstate, samples, plans, pst, seg, log, width: int):
+    """:func:`run_builtin` for a user's compiled controller ``step`` (a first-class function of the
+    controller interface, :mod:`dtclab.control.compiled`), checking every plan it writes against
+    ``width`` segments; returns ``(-1, 0)`` or ``(period, code)`` as :func:`_periods`."""
+    return _periods(step, k_start, k_end, m, mech, sens, inv, vdc, ts, delay, ref_periods, ref_values, cp, cstate,
+                    samples, plans, pst, seg, log, width)
+
+
+@numba.njit(cache=True)
+def plant_state_ok_at(pst) -> bool:
+    """:func:`plant_state_ok` on a one-record array (for Python callers)."""
+    return plant_state_ok(pst[0])
 
 
 @numba.njit(cache=True)
@@ -154,7 +330,7 @@ def take_samples_at(m, sens, pst, samples) -> None:
 
 
 @numba.njit(cache=True)
-def execute_period_at(k: int, m, mech, sens, vdc: float, ts: float, delay: int, samples, plans, pst, seg,
-                      phi_ts, gain, md) -> None:
+def execute_period_at(k: int, m, mech, sens, inv, vdc: float, ts: float, delay: int, samples, plans, pst, seg,
+                      phi_ts, gain, md, dcache) -> None:
     """:func:`execute_period` on whole arrays (for the Python loop of user controllers)."""
-    execute_period(k, m, mech, sens, vdc, ts, delay, samples[0], plans[k], pst[0], seg, phi_ts, gain, md)
+    execute_period(k, m, mech, sens, inv, vdc, ts, delay, samples[0], plans[k], pst[0], seg, phi_ts, gain, md, dcache)

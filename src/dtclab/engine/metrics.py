@@ -40,8 +40,13 @@ import math
 import numba
 import numpy as np
 
+from ..common.errors import DtclabRunError
 from ..model.losses import window_switching
-from .trajectory import GAUSS_W, GAUSS_X, gauss_nodes
+from .trajectory import GAUSS_W, GAUSS_X, gauss_nodes, sub_intervals
+
+#: Most quadrature nodes the metrics of one run may use (memory guard: about 100 bytes each, so
+#: ~2 GB; a 1e6-period run at 1300 rpm needs ~3e6).
+MAX_QUADRATURE_NODES = 20_000_000
 
 METRIC_KEYS = (
     "ripple_factor",
@@ -236,6 +241,12 @@ def compute_metrics(m, seg: np.ndarray, t_a: float, t_b: float, flux_ref: float,
     e_sw : float
         Switching energy per commutation per ampere and volt [J/(A·V)] (``inverter.e_sw``).
     """
+    n = sub_intervals(m, seg, t_a, t_b) * GAUSS_X.size
+    if n > MAX_QUADRATURE_NODES:
+        fastest = float(np.max(np.abs(seg["omega_e"]))) if seg.size else 0.0
+        raise DtclabRunError(f"the metrics window [{t_a:g}, {t_b:g}] s needs {n:.3g} quadrature nodes (the electrical "
+                             f"speed reaches {fastest:.4g} rad/s); allowed: at most {MAX_QUADRATURE_NODES:.0e} — raise "
+                             "operation.settle to shorten the window, or lower the speed")
     t, w, psi_s, flux, torque, i_s = gauss_nodes(m, seg, t_a, t_b, GAUSS_X, GAUSS_W)
     t_ref = reference_at(ref_times, ref_values, t)
     comm, energy = window_switching(m, seg, t_a, t_b, e_sw)

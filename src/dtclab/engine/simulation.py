@@ -14,10 +14,14 @@ from typing import Any, Callable, Optional
 import numpy as np
 
 from ..control.builtin import control_params, new_plans, new_samples
-from ..control.protocol import Controller, Measurement
-from .loop import execute_period_at, run_builtin, speed_cache, take_samples_at
+from ..control.compiled import CompiledController
+from ..control.params import PLAN_SEGMENTS
+from ..control.protocol import Controller, Measurement, check_controller, check_plan
+from .health import divergence_error, first_bad_period, operating_point_warnings
+from .loop import RUNAWAY, dead_time_cache, execute_period_at, plant_state_ok_at, run_builtin, run_user, speed_cache, take_samples_at
 from ..common.errors import DtclabInputError
 from ..model.machine import rpm_to_rad_s
+from ..model.converter import InverterParams, inverter_params
 from ..model.mechanics import MechanicalParams
 from .metrics import compute_metrics
 from ..model.propagation import stator_current
@@ -33,8 +37,10 @@ from .trajectory import evaluate_at
 #: Periods per compiled call; between calls the progress callback is told how far the run is.
 CHUNK_PERIODS = 20_000
 
-#: Most segments a built-in controller's plan has (zero–active–zero); sizes the segment buffer.
-BUILTIN_PLAN_SEGMENTS = 3
+#: What a compiled user controller's plan fault code means (:func:`dtclab.engine.loop.run_user`).
+PLAN_FAULTS = {1: "its segment count is outside 1…controller.plan_segments",
+               2: "a vector index is outside 0…6", 3: "a duration is negative, not finite or longer than control.ts",
+               4: "its durations do not sum to control.ts"}
 
 ProgressFn = Callable[[int, int], None]
 
@@ -52,7 +58,24 @@ def _sensor_params(sc: Scenario) -> SensorParams:
 def _reference(sc: Scenario) -> tuple[np.ndarray, np.ndarray]:
     times = [0.0] + [float(s[0]) for s in sc.operation.torque_steps]
     values = [sc.operation.torque_ref] + [float(s[1]) for s in sc.operation.torque_steps]
-    return np.asarray(times), np.asarray(values)
+    return magnetizing(np.asarray(times), np.asarray(values), sc.operation.magnetize)
+
+
+def magnetizing(times: np.ndarray, values: np.ndarray, t_mag: float) -> tuple[np.ndarray, np.ndarray]:
+    """The torque schedule with pre-magnetisation: T* = 0 on ``[0, t_mag)`` [s] (the flux loop builds
+    the flux, the torque is held at zero), then the schedule's value in force at ``t_mag`` and its
+    later steps."""
+    if t_mag <= 0.0:
+        return times, values
+    in_force = values[np.searchsorted(times, t_mag, side="right") - 1]
+    later = times > t_mag
+    return np.concatenate(([0.0, t_mag], times[later])), np.concatenate(([0.0, in_force], values[later]))
+
+
+def inverter_of(sc: Scenario) -> InverterParams:
+    """The compiled inverter parameters of a scenario (:mod:`dtclab.model.converter`)."""
+    inv = sc.inverter
+    return inverter_params(inv.dead_time, inv.threshold_voltage, inv.min_pulse)
 
 
 def initial_state(sc: Scenario) -> tuple[complex, complex]:
@@ -68,7 +91,7 @@ def initial_state(sc: Scenario) -> tuple[complex, complex]:
 class _Run:
     """Arrays and compiled parameters of one run (internal)."""
 
-    def __init__(self, sc: Scenario, plan_width: int) -> None:
+    def __init__(self, sc: Scenario, plan_width: int, log_written: bool = False) -> None:
         self.sc = sc
         self.plant = sc.plant_machine()
         self.m = self.plant.model()
@@ -81,10 +104,11 @@ class _Run:
         self.mech = MechanicalParams(int(op.mechanics), self.plant.J, self.plant.B, op.load_torque,
                                      float(self.plant.pp))
         self.sens = _sensor_params(sc)
+        self.inv = inverter_of(sc)
         self.ref_times, self.ref_values = _reference(sc)
         self.ref_periods = first_periods(self.ref_times, self.ts)
         psi_s0, psi_r0 = initial_state(sc)
-        self.psi_hat0 = psi_s0
+        self.psi_hat0 = psi_s0 if sc.control.estimator_init == "true" else 0j
         self.pst = np.zeros(1, PLANT_STATE_DTYPE)
         self.pst[0]["psi_s"] = psi_s0
         self.pst[0]["psi_r"] = psi_r0
@@ -93,9 +117,20 @@ class _Run:
         self.samples = new_samples(self.sample_times)
         # written before read (the segments up to n_segments; every log row by the built-in
         # controllers): no zero-filling, which also spares the page faults of fresh zero pages
-        self.seg = np.empty(self.n * (plan_width + len(self.sample_times)) + 1, SEGMENT_DTYPE)
-        self.log = (np.empty if plan_width == BUILTIN_PLAN_SEGMENTS else np.zeros)(self.n, LOG_DTYPE)
+        # (with inverter events, each command's end of blanking and up to 3 carried over add one each)
+        per_period = plan_width + len(self.sample_times) + (plan_width + 3 if self.inv.events else 0)
+        self.seg = np.empty(self.n * per_period + 1, SEGMENT_DTYPE)
+        self.log = (np.empty if log_written else np.zeros)(self.n, LOG_DTYPE)
         seed_noise(sc.sensing.seed)
+
+
+def _check_health(run: _Run, bad: int, k0: int) -> None:
+    """Raise the divergence error for a run whose shaft ran away after period ``bad`` (>= 0), or
+    whose plant state is no longer finite after the chunk that began at period ``k0``."""
+    if bad < 0 and not plant_state_ok_at(run.pst):
+        bad = first_bad_period(run.seg[: run.pst[0]["n_segments"]], run.ts, k0)
+    if bad >= 0:
+        raise divergence_error(run.sc, run.pst[0], bad)
 
 
 def _run_compiled(run: _Run, progress: Optional[ProgressFn]) -> None:
@@ -103,43 +138,48 @@ def _run_compiled(run: _Run, progress: Optional[ProgressFn]) -> None:
     cstate = np.zeros(1, CONTROLLER_STATE_DTYPE)
     for k0 in range(0, run.n, CHUNK_PERIODS):
         k1 = min(k0 + CHUNK_PERIODS, run.n)
-        run_builtin(k0, k1, run.m, run.mech, run.sens, run.vdc, run.ts, run.delay, run.ref_periods,
-                    run.ref_values, cp, cstate, run.samples, run.plans, run.pst, run.seg, run.log)
+        bad, _ = run_builtin(k0, k1, run.m, run.mech, run.sens, run.inv, run.vdc, run.ts, run.delay, run.ref_periods,
+                             run.ref_values, cp, cstate, run.samples, run.plans, run.pst, run.seg, run.log)
+        _check_health(run, bad, k0)
+        if progress is not None:
+            progress(k1, run.n)
+
+
+def _run_compiled_user(run: _Run, ctrl: CompiledController, progress: Optional[ProgressFn]) -> None:
+    cp = ctrl.params(run.sc, run.psi_hat0)
+    cstate = np.zeros(1, ctrl.state_dtype)
+    step = ctrl.bind(cp, cstate, run.samples, run.plans, run.log)
+    for k0 in range(0, run.n, CHUNK_PERIODS):
+        k1 = min(k0 + CHUNK_PERIODS, run.n)
+        k, fault = run_user(step, k0, k1, run.m, run.mech, run.sens, run.inv, run.vdc, run.ts, run.delay,
+                            run.ref_periods, run.ref_values, cp, cstate, run.samples, run.plans, run.pst, run.seg,
+                            run.log, ctrl.plan_segments)
+        if k >= 0 and fault != RUNAWAY:
+            raise DtclabInputError("controller.plan", f"invalid plan for period {k + run.delay} (computed in "
+                                   f"period {k}): {PLAN_FAULTS[fault]}")
+        _check_health(run, k, k0)
         if progress is not None:
             progress(k1, run.n)
 
 
 def _store_user_plan(run: _Run, k: int, plan: Any) -> None:
-    try:
-        items = [(int(v), float(d)) for v, d in plan]
-    except (TypeError, ValueError):
-        raise DtclabInputError("controller.plan", "must be a sequence of (vector 0…7, duration s) pairs") from None
-    if not 1 <= len(items) <= MAX_PLAN_SEGMENTS:
-        raise DtclabInputError("controller.plan", f"must have 1 to {MAX_PLAN_SEGMENTS} segments, got {len(items)}")
-    row = run.plans[k]
-    total = 0.0
+    """Check the plan a plain-Python controller made in period ``k`` (from its samples) and store
+    it for the period it applies to, ``k + delay``."""
+    items = check_plan(plan, k, run.ts)
+    row = run.plans[k + run.delay]
     for j, (v, d) in enumerate(items):
-        if not 0 <= v <= 7:
-            raise DtclabInputError("controller.plan", f"vector index must be 0…7, got {v}")
-        if not (math.isfinite(d) and d >= 0.0):
-            raise DtclabInputError("controller.plan", f"durations must be finite and >= 0 s, got {d}")
         row["vec"][j] = v
         row["dur"][j] = d
-        total += d
-    if abs(total - run.ts) > 1e-9 * run.ts:
-        raise DtclabInputError("controller.plan", f"durations must sum to control.ts = {run.ts} s, got {total}")
     row["n"] = len(items)
 
 
 def _run_python(run: _Run, controller: Controller, progress: Optional[ProgressFn]) -> None:
-    delay = int(getattr(controller, "delay", run.delay))
-    if delay != run.delay or tuple(float(x) for x in controller.sample_times) != run.sample_times:
-        raise DtclabInputError("controller", "its delay and sample_times must match the scenario's control.delay "
-                               f"= {run.delay} and control.sample_times = {list(run.sample_times)}")
+    delay = run.delay
     if hasattr(controller, "reset"):
         controller.reset(run.ts, run.n)
     ns = len(run.sample_times)
     speed = speed_cache(run.m, run.mech, run.pst[0]["omega_m"], run.ts)
+    dcache = dead_time_cache(run.m, speed[2], run.inv, run.ts)
     every = max(run.n // 100, 1)
     i_ref = 0
 
@@ -151,7 +191,7 @@ def _run_python(run: _Run, controller: Controller, progress: Optional[ProgressFn
         smp = run.samples[0]
         meas = Measurement(k, k * run.ts, run.sample_times, smp["i_s"][:ns].copy(), run.vdc,
                            float(smp["omega_m"]), t_ref, smp["psi_true"][:ns].copy())
-        _store_user_plan(run, k + delay, controller.plan(meas))
+        _store_user_plan(run, k, controller.plan(meas))
         row = run.log[k]
         row["t"] = k * run.ts + run.sample_times[-1]
         row["t_apply"] = (k + delay) * run.ts
@@ -161,8 +201,10 @@ def _run_python(run: _Run, controller: Controller, progress: Optional[ProgressFn
         if delay == 0:
             take_samples_at(run.m, run.sens, run.pst, run.samples)
             decide(k)
-        execute_period_at(k, run.m, run.mech, run.sens, run.vdc, run.ts, delay, run.samples, run.plans, run.pst,
-                          run.seg, *speed)
+        execute_period_at(k, run.m, run.mech, run.sens, run.inv, run.vdc, run.ts, delay, run.samples, run.plans,
+                          run.pst, run.seg, *speed, dcache)
+        if not plant_state_ok_at(run.pst):
+            raise divergence_error(run.sc, run.pst[0], k)
         if delay == 1:
             decide(k)
         if progress is not None and ((k + 1) % every == 0 or k + 1 == run.n):
@@ -188,26 +230,46 @@ def simulate(scenario: "Scenario | dict | str | None" = None, controller: Option
     scenario : Scenario, dict, path or None
         A validated scenario, a document / TOML path for :func:`~dtclab.input.scenario.load_scenario`,
         or None for the embedded default (Kaboli's 5.5 kW machine, conventional DTC, 1300 rpm).
-    controller : Controller, optional
-        A plain-Python controller to use instead of the built-in ``control.kind``.
+    controller : Controller or CompiledController, optional
+        A controller to use instead of the built-in ``control.kind``: a plain-Python one (the
+        :class:`~dtclab.control.protocol.Controller` protocol) or a compiled one
+        (:class:`~dtclab.control.compiled.CompiledController`, run inside the compiled loop).
     progress : callable(done, total), optional
         Called with the number of periods simulated so far.
 
     Returns
     -------
     Result
-        The exact piecewise solution, the controller log, dense waveforms and ``.metrics``.
+        The exact piecewise solution, the controller log, dense waveforms and ``.metrics`` (with
+        ``metrics["warnings"]``: the operating point is out of the drive's reach, see
+        :func:`~dtclab.engine.health.operating_point_warnings`).
+
+    Raises
+    ------
+    DtclabInputError
+        An invalid scenario, or a controller that breaks the protocol (naming the period).
+    DtclabRunError
+        The run diverged (a non-finite plant state or a runaway shaft, see
+        :func:`~dtclab.engine.health.divergence_error`), or its metrics would need more memory
+        than allowed.
     """
     sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
     sc = sc.resolved()
-    run = _Run(sc, BUILTIN_PLAN_SEGMENTS if controller is None else MAX_PLAN_SEGMENTS)
+    if controller is not None and not isinstance(controller, CompiledController):
+        check_controller(controller, sc.control.delay, tuple(sc.sample_times))
     if controller is None:
+        run = _Run(sc, PLAN_SEGMENTS[sc.control.kind], log_written=True)
         _run_compiled(run, progress)
+    elif isinstance(controller, CompiledController):
+        run = _Run(sc, controller.plan_segments)
+        _run_compiled_user(run, controller, progress)
     else:
+        run = _Run(sc, MAX_PLAN_SEGMENTS)
         _run_python(run, controller, progress)
     seg = run.seg[: run.pst[0]["n_segments"]]
     metrics = compute_metrics(run.m, seg, sc.operation.settle, sc.operation.duration, sc.flux_ref,
                               run.ref_times, run.ref_values, sc.inverter.e_sw)
+    metrics["warnings"] = operating_point_warnings(sc, run.plant, run.m, metrics)
     dense = None
     if sc.output.dt > 0:
         dense = dense_output(run.m, seg, sc.output_start, sc.operation.duration, sc.output.dt)

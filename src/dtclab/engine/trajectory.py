@@ -1,7 +1,8 @@
 """Evaluate the exact piecewise solution recorded by the engine.
 
-Each segment record holds the state at its start, its length, the switching state, Vdc and the
-electrical speed used; inside a segment the state is ``x(τ) = x_eq + e^{Aτ}(x_0 − x_eq)``
+Each segment record holds the state at its start, its length, the commanded switching state, Vdc,
+the voltage actually applied (with dead time and device drops, not the state's) and the electrical
+speed used; inside a segment the state is ``x(τ) = x_eq + e^{Aτ}(x_0 − x_eq)``
 (:mod:`dtclab.model.propagation`). Two evaluations are offered:
 
 * :func:`evaluate_at` — the state at arbitrary sorted times (dense output, figures);
@@ -20,7 +21,6 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from ..model.inverter import state_voltage
 from ..model.propagation import (
     equilibrium_gain,
     modes,
@@ -35,6 +35,7 @@ _X, _W = np.polynomial.legendre.leggauss(GAUSS_POINTS)
 GAUSS_X = np.ascontiguousarray(_X)
 GAUSS_W = np.ascontiguousarray(_W)
 _H_RHO = 0.25  # sub-interval length × eigenvalue bound
+_SLOTS = 4  # (offset, length) pairs whose node transition matrices gauss_nodes keeps
 
 
 @numba.njit(cache=True)
@@ -63,7 +64,7 @@ def evaluate_at(m, seg, times):
             w_key = r.omega_e
             md = modes(m, w_key)
             gain = equilibrium_gain(m, w_key)
-        u = state_voltage(r.state, r.vdc)
+        u = r.u
         ps[q], pr[q] = step(r.psi_s, r.psi_r, u, transition_from(m, md, tau), gain)
         st[q] = r.state
     return ps, pr, st
@@ -76,20 +77,13 @@ def _spectral_bound(m, omega_e: float) -> float:
 
 
 @numba.njit(cache=True)
-def gauss_nodes(m, seg, t_a: float, t_b: float, gx, gw):
-    """Quadrature nodes on ``[t_a, t_b]``: ``Σ w f(t)`` ≈ ``∫ f dt`` for smooth f of the state.
-
-    Returns ``(t, w, ψ_s, |ψ_s|, T, i_s)``: node times [s], weights [s], stator flux and its
-    magnitude [Wb], torque [N·m], stator current [A]. Quantities that depend only on the speed (equilibrium gain, eigenvalue
-    bound, the modes of ``e^{At}``) and the node transition matrices are reused while the (speed, segment offset,
-    sub-interval length) repeat, which makes fixed-length plans (hysteresis DTC) cheap.
-    """
-    nseg = seg.shape[0]
-    nq = gx.shape[0]
+def sub_intervals(m, seg, t_a: float, t_b: float) -> int:
+    """Quadrature sub-intervals on ``[t_a, t_b]`` (:func:`gauss_nodes` puts its nodes on each):
+    every segment split until ``ρ·h <= 0.25``."""
     w_key = np.nan
     hmax = 0.0
     count = 0
-    for i in range(nseg):
+    for i in range(seg.shape[0]):
         lo = max(seg[i].t, t_a)
         hi = min(seg[i].t + seg[i].dt, t_b)
         if hi > lo:
@@ -97,15 +91,32 @@ def gauss_nodes(m, seg, t_a: float, t_b: float, gx, gw):
                 w_key = seg[i].omega_e
                 hmax = _H_RHO / _spectral_bound(m, w_key)
             count += int(np.ceil((hi - lo) / hmax))
+    return count
+
+
+@numba.njit(cache=True)
+def gauss_nodes(m, seg, t_a: float, t_b: float, gx, gw):
+    """Quadrature nodes on ``[t_a, t_b]``: ``Σ w f(t)`` ≈ ``∫ f dt`` for smooth f of the state.
+
+    Returns ``(t, w, ψ_s, |ψ_s|, T, i_s)``: node times [s], weights [s], stator flux and its
+    magnitude [Wb], torque [N·m], stator current [A]. Quantities that depend only on the speed (equilibrium gain, eigenvalue
+    bound, the modes of ``e^{At}``) are reused while the speed stays the same, and the node transition matrices of
+    the last few (segment offset, sub-interval length) pairs while they recur, which makes fixed-length plans
+    (hysteresis DTC, also with the dead time's two pieces per switching period) cheap.
+    """
+    nseg = seg.shape[0]
+    nq = gx.shape[0]
+    count = sub_intervals(m, seg, t_a, t_b)
     tn = np.empty(count * nq)
     wn = np.empty(count * nq)
     ps = np.empty(count * nq, np.complex128)
     fl = np.empty(count * nq)
     tq = np.empty(count * nq)
     cur = np.empty(count * nq, np.complex128)
-    phis = np.empty((nq, 4), np.complex128)
-    key_off = np.nan
-    key_len = np.nan
+    phis = np.empty((_SLOTS, nq, 4), np.complex128)
+    key_off = np.full(_SLOTS, np.nan)
+    key_len = np.full(_SLOTS, np.nan)
+    victim = 0
     w_key = np.nan
     gain = (0j, 0j)
     md = modes(m, 0.0)
@@ -121,10 +132,10 @@ def gauss_nodes(m, seg, t_a: float, t_b: float, gx, gw):
             hmax = _H_RHO / _spectral_bound(m, w_key)
             gain = equilibrium_gain(m, w_key)
             md = modes(m, w_key)
-            key_off = np.nan
+            key_off[:] = np.nan
         nsub = int(np.ceil((hi - lo) / hmax))
         h = (hi - lo) / nsub
-        u = state_voltage(r.state, r.vdc)
+        u = r.u
         eq_s = gain[0] * u  # x(τ) = x_eq + Φ(τ)(x_0 − x_eq): the deviation is fixed per segment
         eq_r = gain[1] * u
         es = r.psi_s - eq_s
@@ -132,18 +143,25 @@ def gauss_nodes(m, seg, t_a: float, t_b: float, gx, gw):
         for s in range(nsub):
             a = lo + s * h
             off = a - r.t
-            if not (off == key_off and h == key_len):
+            c = -1
+            for slot in range(_SLOTS):
+                if off == key_off[slot] and h == key_len[slot]:
+                    c = slot
+                    break
+            if c < 0:
+                c = victim
+                victim = (victim + 1) % _SLOTS
                 for j in range(nq):
                     p = transition_from(m, md, off + 0.5 * h * (gx[j] + 1.0))
-                    phis[j, 0] = p[0]
-                    phis[j, 1] = p[1]
-                    phis[j, 2] = p[2]
-                    phis[j, 3] = p[3]
-                key_off = off
-                key_len = h
+                    phis[c, j, 0] = p[0]
+                    phis[c, j, 1] = p[1]
+                    phis[c, j, 2] = p[2]
+                    phis[c, j, 3] = p[3]
+                key_off[c] = off
+                key_len[c] = h
             for j in range(nq):
-                x_s = eq_s + phis[j, 0] * es + phis[j, 1] * er
-                x_r = eq_r + phis[j, 2] * es + phis[j, 3] * er
+                x_s = eq_s + phis[c, j, 0] * es + phis[c, j, 1] * er
+                x_r = eq_r + phis[c, j, 2] * es + phis[c, j, 3] * er
                 ps[q] = x_s
                 fl[q] = abs(x_s)
                 tq[q] = torque(m, x_s, x_r)

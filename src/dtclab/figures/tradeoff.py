@@ -24,7 +24,7 @@ from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter  # noqa: 
 
 from ..common.outdir import atomic_file  # noqa: E402
 from ..engine.metrics import METRIC_UNITS  # noqa: E402
-from ..runs.comparison import Comparison  # noqa: E402
+from ..runs.comparison import Comparison, figure_name  # noqa: E402
 from ..runs.tradeoff import BASES, TRADE_METRICS, levels  # noqa: E402
 from .smallmultiples import CATEGORICAL, Figure  # noqa: E402
 
@@ -32,11 +32,6 @@ from .smallmultiples import CATEGORICAL, Figure  # noqa: E402
 MARGIN = 1.6
 #: Panels per row.
 COLUMNS = 3
-
-
-def file_name(basis: str, metric: str) -> str:
-    """``ripple_factor-vs-switching_frequency_hz.png``."""
-    return f"{metric}-vs-{basis}.png"
 
 
 def _x_range(comp: Comparison, basis: str) -> tuple[float, float]:
@@ -128,7 +123,7 @@ def write_figures(comp: Comparison) -> list[Path]:
     for basis in BASES:
         for metric in TRADE_METRICS:
             fig = tradeoff_figure(comp, basis, metric)
-            path = comp.directory / file_name(basis, metric)
+            path = comp.directory / figure_name(basis, metric)
             with atomic_file(path) as tmp:
                 fig.fig.savefig(tmp, format="png", dpi=110)
             plt.close(fig.fig)

@@ -42,7 +42,7 @@ from typing import Any, Optional
 import tomli_w
 
 from ..common.errors import DtclabInputError
-from .scenario import dotted_get, validate_document, with_overrides
+from .scenario import dotted_get, expand_dotted, validate_document, with_overrides
 from .sweepspec import _check_keys, _digest, _expand, metrics_base, point_scenario, read_document
 
 #: Top-level tables of a compare file.
@@ -209,12 +209,19 @@ def _compare_table(doc: dict) -> dict:
             "max_runs": _int_setting(table, "max_runs", initial, 10_000)}
 
 
+def _expanded(overrides: dict) -> dict:
+    """Dotted-key overrides whose table values have their own quoted dotted keys written out (the
+    normalised form :func:`~dtclab.input.sweepspec.point_scenario` takes)."""
+    return {k: expand_dotted(v) if isinstance(v, dict) else v for k, v in overrides.items()}
+
+
 def _controller(i: int, entry: Any, base: dict, axis_keys: tuple) -> ControllerSpec:
     where = f"controllers[{i}]"
     if not isinstance(entry, dict):
         raise DtclabInputError(where, 'must be a table: "control.kind" = "…", knob = "key", range = [LO, HI]')
     fixed = {k: v for k, v in entry.items() if k not in CONTROLLER_KEYS}
     _check_keys(list(fixed), where)
+    fixed = _expanded(fixed)
     knob = entry.get("knob")
     if not isinstance(knob, str) or not knob or any(not p for p in knob.split(".")):
         raise DtclabInputError(f"{where}.knob", f"must be a dotted scenario key such as \"control.torque_band\", "
@@ -296,6 +303,7 @@ def load_compare(source: "str | Path | dict") -> Compare:
     settings = _compare_table(doc)
     if "axes" in doc:
         ops, _ = _expand({"axes": doc["axes"]})
+        ops = [_expanded(op) for op in ops]
         axis_keys = tuple(doc["axes"])
         if "control.kind" in axis_keys:
             raise DtclabInputError("axes.control.kind", "the controllers set control.kind: list each as [[controllers]]")

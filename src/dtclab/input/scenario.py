@@ -14,14 +14,18 @@ import copy
 import json
 import math
 import tomllib
+import typing
+from dataclasses import replace
 from importlib import resources
 from pathlib import Path
 from typing import Any, Literal, Optional
 
+import numpy as np
 import tomli_w
 from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, ValidationError, model_validator
 
 from ..common.errors import DtclabInputError
+from ..common.records import MAX_HORIZON
 from ..model.losses import E_SW_DEFAULT
 from ..model.machine import MachineParams, machine_preset, preset_names, rpm_to_rad_s
 from ..model.steady import steady_state
@@ -68,10 +72,14 @@ class MachineSection(BaseModel):
 
 
 class InverterSection(BaseModel):
-    """``[inverter]``: two-level VSI."""
+    """``[inverter]``: two-level VSI and its non-idealities (all off by default; ``model.converter``)."""
 
     model_config = _CONFIG
     vdc: float = _f(540.0, "V", gt=0, le=1e5)
+    dead_time: float = _f(0.0, "s", ge=0, le=1e-3)
+    threshold_voltage: float = _f(0.0, "V", ge=0, le=1e4)
+    on_resistance: float = _f(0.0, "Ω", ge=0, le=1e3)
+    min_pulse: float = _f(0.0, "s", ge=0, le=1e-3)
     e_sw: float = _f(E_SW_DEFAULT, "J/(A·V)", ge=0, le=1e-3)  # switching energy per commutation / (|i|·Vdc)
 
 
@@ -79,7 +87,7 @@ class ControlSection(BaseModel):
     """``[control]``: the controller and its estimator."""
 
     model_config = _CONFIG
-    kind: Literal["conventional", "predictive", "kang_sul", "shyu"] = "conventional"
+    kind: Literal["conventional", "predictive", "kang_sul", "shyu", "svm", "deadbeat", "mptc"] = "conventional"
     ts: float = _f(133e-6, "s", ge=1e-6, le=0.1)
     delay: int = _f(1, "periods", ge=0, le=1)
     torque_band: float = _f(1.0, "N·m", gt=0, le=1e6)
@@ -88,11 +96,19 @@ class ControlSection(BaseModel):
     table: Literal["A", "B", "C", "D"] = "A"
     comparator: Literal["two_level", "three_level"] = "two_level"
     estimator: Literal["voltage_model", "ideal"] = "voltage_model"
+    estimator_init: Literal["true", "zero"] = "true"
+    deadtime_compensation: bool = False
     sample_times: Optional[list[float]] = _f(None, "s")
     flux_prediction: Literal["summarized", "basic", "none"] = "summarized"
     current_predictor: Literal["extrapolation", "model"] = "extrapolation"
     transient_threshold: float = _f(1.0, "-", gt=0, le=1e6)
     model_scale: Scale = Scale()
+    delay_compensation: bool = True
+    torque_kp: Optional[float] = _f(None, "rad/(N·m)", gt=0, le=1e3)
+    torque_ti: Optional[float] = _f(None, "s", gt=0, le=1e3)
+    horizon: int = _f(1, "periods", ge=1, le=MAX_HORIZON)
+    flux_weight: float = _f(1.0, "-", ge=0, le=1e6)
+    switching_weight: float = _f(0.0, "-", ge=0, le=1e6)
 
 
 class OperationSection(BaseModel):
@@ -105,6 +121,7 @@ class OperationSection(BaseModel):
     duration: float = _f(0.3, "s", gt=0, le=1e4)
     settle: float = _f(0.2, "s", ge=0, le=1e4)
     initial: Literal["steady", "zero"] = "steady"
+    magnetize: float = _f(0.0, "s", ge=0, le=1e4)
     mechanics: bool = False
     load_torque: float = _f(0.0, "N·m", ge=-1e7, le=1e7)
 
@@ -160,10 +177,10 @@ class Scenario(BaseModel):
         from and reused only while they are the ones in place: a copy that replaces a section
         recomputes. (Keys of ``id()``s alone went stale once a section was freed and a new one
         took its address.)"""
-        sections = (self.machine, self.control.model_scale)
+        sections = (self.machine, self.control.model_scale, self.inverter)
         derived = self._derived  # (a private attribute: each access goes through pydantic)
         entry = derived.get(key)
-        if entry is None or entry[0][0] is not sections[0] or entry[0][1] is not sections[1]:
+        if entry is None or any(a is not b for a, b in zip(entry[0], sections)):
             entry = (sections, make())
             derived[key] = entry
         return entry[1]
@@ -173,8 +190,10 @@ class Scenario(BaseModel):
         return self._once("nominal", lambda: _nominal_machine(self.machine))
 
     def plant_machine(self) -> MachineParams:
-        """The simulated machine: nominal parameters × ``machine.scale``."""
-        return self._once("plant", lambda: self.nominal_machine().scaled(**self.machine.scale.model_dump()))
+        """The simulated machine: nominal parameters × ``machine.scale``, with the inverter's
+        ``on_resistance`` in series with ``Rs`` (what the poles drive)."""
+        return self._once("plant", lambda: _with_on_resistance(
+            self.nominal_machine().scaled(**self.machine.scale.model_dump()), self.inverter.on_resistance))
 
     def controller_machine(self) -> MachineParams:
         """The controller's model: nominal parameters × ``control.model_scale``."""
@@ -234,12 +253,19 @@ def _nominal_machine(sec: MachineSection) -> MachineParams:
     return MachineParams(**fields)
 
 
+def _with_on_resistance(machine: MachineParams, r_on: float) -> MachineParams:
+    """The conducting device's resistance adds to every phase's Rs exactly (one device per leg
+    conducts at any time, both devices taken equal)."""
+    return machine if r_on == 0.0 else replace(machine, Rs=machine.Rs + r_on)
+
+
 def _check_cross(sc: Scenario) -> None:
     """Checks that involve more than one field; raise DtclabInputError naming the key."""
     c, op = sc.control, sc.operation
     if sc.machine.preset not in preset_names():
         raise DtclabInputError("machine.preset", f"unknown preset {sc.machine.preset!r}; allowed: {', '.join(preset_names())}")
-    sc.nominal_machine()  # validates overrides (e.g. Lm² < Ls·Lr)
+    _check_leakage(sc.machine)
+    sc.nominal_machine()  # validates overrides
     for key, build in (("machine.scale", sc.plant_machine), ("control.model_scale", sc.controller_machine)):
         try:
             build()
@@ -248,6 +274,16 @@ def _check_cross(sc: Scenario) -> None:
     if op.initial == "steady":  # the start needs a steady state at (ψ*, T*, speed): below pull-out
         plant = sc.plant_machine()
         steady_state(plant, sc.flux_ref, op.torque_ref, plant.pp * rpm_to_rad_s(op.speed_rpm))
+    inv = sc.inverter
+    for key, value in (("inverter.dead_time", inv.dead_time), ("inverter.min_pulse", inv.min_pulse)):
+        if value >= c.ts:
+            raise DtclabInputError(key, f"must be < control.ts = {c.ts} s, got {value}")
+    if inv.threshold_voltage >= inv.vdc:
+        raise DtclabInputError("inverter.threshold_voltage", f"must be < inverter.vdc = {inv.vdc} V, got {inv.threshold_voltage}")
+    if op.magnetize >= op.duration:
+        raise DtclabInputError("operation.magnetize", f"must be < operation.duration = {op.duration} s, got {op.magnetize}")
+    if op.magnetize > 0.0 and op.initial != "zero":
+        raise DtclabInputError("operation.magnetize", "pre-magnetisation starts from zero flux: needs operation.initial = 'zero'")
     if op.settle >= op.duration:
         raise DtclabInputError("operation.settle", f"must be < operation.duration = {op.duration} s, got {op.settle}")
     if sc.n_periods > MAX_PERIODS:
@@ -266,7 +302,7 @@ def _check_cross(sc: Scenario) -> None:
     if c.kind == "predictive":
         if c.current_predictor == "extrapolation" and len(st) != 2:
             raise DtclabInputError("control.sample_times", f"the predictive controller extrapolates from exactly 2 samples, got {list(st)}")
-    if c.kind in ("kang_sul", "shyu", "conventional") and st[0] != 0.0:
+    if c.kind in ("kang_sul", "shyu", "conventional", "svm", "deadbeat", "mptc") and st[0] != 0.0:
         raise DtclabInputError("control.sample_times", f"the {c.kind} controller samples at t_k: the first instant must be 0.0, got {list(st)}")
     for i, stp in enumerate(op.torque_steps):
         if len(stp) != 2:
@@ -290,6 +326,26 @@ def _check_cross(sc: Scenario) -> None:
             raise DtclabInputError("output.dt", f"gives {n:.3g} dense points; allowed: at most {MAX_DENSE_POINTS} (raise output.dt or output.start)")
 
 
+def _check_leakage(sec: MachineSection) -> None:
+    """``Lm² < Ls·Lr`` (positive leakage), reported on the inductance the scenario sets."""
+    base = machine_preset(sec.preset)
+    ind = {k: getattr(sec, k) if getattr(sec, k) is not None else getattr(base, k) for k in ("Ls", "Lr", "Lm")}
+    if ind["Lm"] ** 2 < ind["Ls"] * ind["Lr"]:
+        return
+    given = [k for k in ("Ls", "Lr", "Lm") if getattr(sec, k) is not None] or ["Lm"]
+    k = given[0]
+    if k == "Lm":
+        bound = f"Lm < sqrt(Ls·Lr) = {math.sqrt(ind['Ls'] * ind['Lr']):.6g} H"
+    else:
+        other = "Lr" if k == "Ls" else "Ls"
+        bound = f"{k} > Lm²/{other} = {ind['Lm'] ** 2 / ind[other]:.6g} H"
+    values = ", ".join(f"{n} = {ind[n]:g} H" for n in ("Ls", "Lr", "Lm"))
+    others = [n for n in ("Ls", "Lr", "Lm") if getattr(sec, n) is None]
+    source = f" ({' and '.join(others)} of the {sec.preset} preset)" if others else ""
+    raise DtclabInputError(f"machine.{k}", f"must keep Lm² < Ls·Lr (positive leakage); got {values}{source}; "
+                           f"allowed: {bound}")
+
+
 def _drop_none(d: Any) -> Any:
     if isinstance(d, dict):
         return {k: _drop_none(v) for k, v in d.items() if v is not None}
@@ -304,20 +360,110 @@ def default_scenario_dict() -> dict:
     return tomllib.loads(text)
 
 
+def read_toml(path: "str | Path", key: str, what: str) -> dict:
+    """A TOML file as a document (a UTF-8 byte-order mark is allowed); one-line errors naming
+    ``key`` for a missing file, a directory, a device, an unreadable or invalid file."""
+    path = Path(path)
+    if not path.exists():
+        raise DtclabInputError(key, f"file not found: {path}")
+    if path.is_dir():
+        raise DtclabInputError(key, f"{path} is a directory, not a {what} file")
+    if not path.is_file():
+        raise DtclabInputError(key, f"{path} is not a regular file (a device, a pipe or a socket): give a {what} file")
+    try:
+        text = path.read_text(encoding="utf-8-sig")
+    except UnicodeDecodeError:
+        raise DtclabInputError(key, f"{path} is not a UTF-8 text file") from None
+    except OSError as exc:
+        raise DtclabInputError(key, f"cannot read {path}: {exc.strerror or type(exc).__name__}") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise DtclabInputError(key, f"{path} is not valid TOML: {exc}") from None
+
+
 def _read(source: "str | Path | dict | None") -> dict:
     if source is None:
         return default_scenario_dict()
     if isinstance(source, dict):
         return copy.deepcopy(source)
-    path = Path(source)
-    if not path.is_file():
-        raise DtclabInputError("scenario", f"file not found: {path}")
-    try:
-        return tomllib.loads(path.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as exc:
-        raise DtclabInputError("scenario", f"{path} is not valid TOML: {exc}") from None
-    except UnicodeDecodeError:
-        raise DtclabInputError("scenario", f"{path} is not a UTF-8 text file") from None
+    if not isinstance(source, (str, Path)):
+        raise DtclabInputError("scenario", f"must be a TOML file path, a dict or None, got {type(source).__name__}")
+    return read_toml(source, "scenario", "scenario")
+
+
+_PLAIN = (str, int, float, bool, type(None))
+
+
+def plain(value: Any) -> Any:
+    """A document with numpy scalars as Python numbers and tuples and arrays as lists (the schema
+    is strict about types: ``np.int64(2)`` is an integer here, ``(0.0, 4e-5)`` a list). A
+    document that holds none is returned as it is (no copy: sweeps validate every point)."""
+    kind = type(value)
+    if kind in _PLAIN:
+        return value
+    if kind is dict:
+        out = None
+        for k, v in value.items():
+            if type(v) in _PLAIN:
+                continue
+            p = plain(v)
+            if p is not v:
+                out = dict(value) if out is None else out
+                out[k] = p
+        return value if out is None else out
+    if kind is list:
+        items = [plain(v) for v in value]
+        return value if all(a is b for a, b in zip(items, value)) else items
+    if isinstance(value, (list, tuple)):
+        return [plain(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return plain(value.tolist())
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
+def _has_dotted(doc: dict) -> bool:
+    for k, v in doc.items():
+        if (type(k) is str and "." in k) or (type(v) is dict and _has_dotted(v)):
+            return True
+    return False
+
+
+def expand_dotted(doc: dict, where: str = "") -> dict:
+    """A document with quoted dotted keys (``"operation.duration" = 0.05``, at any level) written
+    out as the nested tables they name; a key given both ways is an error. A document without
+    any is returned as it is."""
+    if not _has_dotted(doc):
+        return doc
+    out: dict = {}
+    for key, value in doc.items():
+        if isinstance(value, dict):
+            value = expand_dotted(value, f"{where}{key}.")
+        parts = key.split(".") if isinstance(key, str) else [key]
+        if any(p == "" for p in parts):
+            raise DtclabInputError(f"{where}{key}", "is not a scenario key: write dotted keys such as control.ts")
+        node = out
+        for i, part in enumerate(parts):
+            last = i == len(parts) - 1
+            here = f"{where}{'.'.join(str(p) for p in parts[: i + 1])}"
+            if last and not isinstance(value, dict):
+                if part in node:
+                    raise DtclabInputError(here, "is set twice (as a table entry and as a quoted dotted key); keep one")
+                node[part] = value
+            else:
+                child = node.setdefault(part, {})
+                if not isinstance(child, dict):
+                    raise DtclabInputError(here, "is set twice (as a value and as a table); keep one")
+                if last:
+                    for k, v in value.items():
+                        if k in child:
+                            raise DtclabInputError(f"{here}.{k}", "is set twice (as a table entry and as a quoted "
+                                                   "dotted key); keep one")
+                        child[k] = v
+                node = child
+    return out
 
 
 def parse_override(item: str) -> tuple[str, Any]:
@@ -386,10 +532,16 @@ def load_scenario(source: "str | Path | dict | None" = None, overrides: "dict[st
     return validate_document(with_overrides(_read(source), overrides or {}))
 
 
-def validate_document(data: Any) -> Scenario:
-    """Validate a parsed document, translating pydantic's report into one named-key line."""
+def validate_document(data: Any, normalised: bool = False) -> Scenario:
+    """Validate a parsed document, translating pydantic's report into one named-key line.
+
+    ``normalised``: the document is known to hold only Python values and no quoted dotted keys
+    (:func:`plain`, :func:`expand_dotted`; a sweep's points, checked once when it is loaded).
+    """
     if not isinstance(data, dict):
         raise DtclabInputError("scenario", f"must be a table of sections, got {type(data).__name__}")
+    if not normalised:
+        data = expand_dotted(plain(data))
     try:
         return Scenario.model_validate(data)
     except ValidationError as exc:
@@ -406,6 +558,35 @@ def _field_info(loc: tuple) -> Any:
         ann = info.annotation
         model = ann if isinstance(ann, type) and issubclass(ann, BaseModel) else None
     return info
+
+
+def field_type(key: str) -> "type | None":
+    """The Python type of a dotted scenario key's values (``float`` for ``control.torque_band``,
+    ``int`` for ``control.delay``; the inner type of an optional one), None for an unknown key or a
+    table."""
+    info = _field_info(tuple(key.split(".")))
+    if info is None or info.annotation is None:
+        return None
+    ann = info.annotation
+    if typing.get_origin(ann) is typing.Union:  # Optional[X]
+        args = [a for a in typing.get_args(ann) if a is not type(None)]
+        ann = args[0] if len(args) == 1 else ann
+    if isinstance(ann, type) and issubclass(ann, BaseModel):
+        return None
+    return ann
+
+
+def field_bounds(key: str) -> dict:
+    """The bounds of a dotted scenario key: ``{"ge"/"gt": lo, "le"/"lt": hi, "unit": unit}``."""
+    info = _field_info(tuple(key.split(".")))
+    out = {}
+    for meta in getattr(info, "metadata", ()):
+        for attr in ("gt", "ge", "lt", "le"):
+            if getattr(meta, attr, None) is not None:
+                out[attr] = getattr(meta, attr)
+    extra = getattr(info, "json_schema_extra", None)
+    out["unit"] = extra.get("unit", "") if isinstance(extra, dict) else ""
+    return out
 
 
 def _allowed(info: Any) -> str:

@@ -34,7 +34,6 @@ import hashlib
 import itertools
 import json
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -42,7 +41,8 @@ from typing import Any
 import tomli_w
 
 from ..common.errors import DtclabInputError, one_line
-from .scenario import Scenario, _drop_none, dotted_get, validate_document, with_overrides
+from .scenario import (Scenario, _drop_none, dotted_get, expand_dotted, plain, read_toml, validate_document,
+                       with_overrides)
 
 #: Most points one sweep may hold.
 MAX_POINTS = 1_000_000
@@ -110,8 +110,9 @@ def _digest(obj: Any) -> str:
 
 
 def point_scenario(base: dict, overrides: dict) -> Scenario:
-    """The validated scenario of the base with one point's dotted-key overrides."""
-    return validate_document(with_overrides(base, overrides))
+    """The validated scenario of the base with one point's dotted-key overrides (both as
+    :func:`load_sweep` normalised them)."""
+    return validate_document(with_overrides(base, overrides), normalised=True)
 
 
 def _rename(exc: DtclabInputError, where: dict[str, str], index: int, overrides: dict) -> DtclabInputError:
@@ -137,18 +138,15 @@ def _check_keys(keys: list, where: str) -> None:
 
 
 def read_document(source: "str | Path | dict", name: str, top_keys: tuple) -> dict:
-    """A sweep or compare file (or an already-parsed document, copied) as a dict whose top-level
-    keys are among ``top_keys``; errors name ``name`` (the file) or the unknown key."""
+    """A sweep or compare file (or an already-parsed document, copied and normalised with
+    :func:`plain`) as a dict whose top-level keys are among ``top_keys``; errors name ``name``
+    (the file) or the unknown key."""
     if isinstance(source, dict):
-        doc = copy.deepcopy(source)
+        doc = plain(copy.deepcopy(source))
+    elif isinstance(source, (str, Path)):
+        doc = read_toml(source, name, name)
     else:
-        path = Path(source)
-        if not path.is_file():
-            raise DtclabInputError(name, f"file not found: {path}")
-        try:
-            doc = tomllib.loads(path.read_text(encoding="utf-8"))
-        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-            raise DtclabInputError(name, f"{path} is not valid TOML: {exc}") from None
+        raise DtclabInputError(name, f"must be a TOML file path or a dict, got {type(source).__name__}")
     for key in doc:
         if key not in top_keys:
             raise DtclabInputError(str(key), f"unknown key; allowed here: {', '.join(top_keys)}")
@@ -156,13 +154,14 @@ def read_document(source: "str | Path | dict", name: str, top_keys: tuple) -> di
 
 
 def metrics_base(doc: dict) -> dict:
-    """The document's ``[base]`` scenario, validated, with ``output.dt = 0`` (many runs store
-    metrics only: no dense output); errors name ``base.<key>``."""
+    """The document's ``[base]`` scenario (quoted dotted keys expanded), validated, with
+    ``output.dt = 0`` (many runs store metrics only: no dense output); errors name ``base.<key>``."""
     base = doc.get("base", {})
     if not isinstance(base, dict):
         raise DtclabInputError("base", "must be a table (a scenario)")
     try:
-        return _drop_none(validate_document(with_overrides(base, {"output.dt": 0.0})).model_dump())
+        base = with_overrides(expand_dotted(base), {"output.dt": 0.0})
+        return _drop_none(validate_document(base).model_dump())
     except DtclabInputError as exc:
         raise DtclabInputError(f"base.{exc.key}", exc.message) from None
 
@@ -183,6 +182,7 @@ def load_sweep(source: "str | Path | dict") -> Sweep:
     if ("axes" in doc) == ("points" in doc):
         raise DtclabInputError("sweep", "give either [axes] (a grid) or [[points]] (an explicit list), exactly one")
     overrides, where = _expand(doc)
+    overrides = [{k: expand_dotted(v) if isinstance(v, dict) else v for k, v in ov.items()} for ov in overrides]
     for i, ov in enumerate(overrides):
         for k, v in ov.items():
             if _holds_none(v):  # only possible in a sweep given as a dict
@@ -196,13 +196,12 @@ def load_sweep(source: "str | Path | dict") -> Sweep:
             sc = point_scenario(base_doc, ov).resolved()
         except DtclabInputError as exc:
             raise _rename(exc, where(i), i, ov) from None
-        key = _digest(ov)
-        if key in seen:
-            raise DtclabInputError(next(iter(where(i).values())).rstrip("."),
-                                   f"points {seen[key]} and {i} are the same run: remove the duplicate value")
-        seen[key] = i
         dump = sc.model_dump()
-        points.append(Point(i, ov, key, {k: ov[k] if k in ov else dotted_get(dump, k) for k in swept},
+        run = _digest(dump)  # the run itself: the base filled in, values normalised (100 == 100.0)
+        if run in seen:
+            raise _duplicate(seen[run], i, overrides, where, doc.get("axes") or {})
+        seen[run] = i
+        points.append(Point(i, ov, _digest(ov), {k: ov[k] if k in ov else dotted_get(dump, k) for k in swept},
                             sc.n_periods))
     source = {"axes": doc["axes"]} if "axes" in doc else {"points": doc["points"]}
     report = doc.get("report", {})
@@ -245,6 +244,27 @@ def check_report(table: Any, sizes: "dict[str, int]") -> dict:
     if panels > MAX_REPORT_PANELS:
         raise DtclabInputError("report.facet", f"gives {panels} panels; allowed: at most {MAX_REPORT_PANELS}")
     return out
+
+
+def _duplicate(first: int, second: int, overrides: list, where, axes: dict) -> DtclabInputError:
+    """The error for two points that are the same run once the base is filled in."""
+    a, b = overrides[first], overrides[second]
+    differ = [k for k in dict.fromkeys([*a, *b])
+              if (k in a) != (k in b) or json.dumps(a.get(k), sort_keys=True) != json.dumps(b.get(k), sort_keys=True)]
+    if set(where(second).values()) == {"axes."}:
+        if differ:
+            key = differ[0]
+            return DtclabInputError(f"axes.{key}", f"{a.get(key)!r} and {b.get(key)!r} are the same value (points "
+                                    f"{first} and {second} would be the same run): remove one")
+        dumps = {k: [json.dumps(v, sort_keys=True) for v in vals] for k, vals in axes.items()}
+        key = next((k for k, d in dumps.items() if len(set(d)) < len(d) and json.dumps(b[k], sort_keys=True) in d),
+                   next(iter(b)))
+        return DtclabInputError(f"axes.{key}", f"lists {b[key]!r} twice (points {first} and {second} would be the "
+                                "same run): remove one")
+    shown = "; ".join(f"{k}: {a[k]!r} vs {b[k]!r}" if k in a and k in b else
+                      f"{k} = {(a if k in a else b)[k]!r} in one, the base's value in the other" for k in differ)
+    return DtclabInputError(f"points[{second}]", f"is the same run as points[{first}] once the base is filled in "
+                            f"({shown or 'identical'}): remove one")
 
 
 def _holds_none(value: Any) -> bool:

@@ -25,14 +25,13 @@ from pathlib import Path
 from typing import Callable, Optional
 
 from ..common.errors import DtclabInputError
-from ..common.outdir import check_replaceable
 from ..engine.metrics import METRIC_KEYS
 from ..engine.simulation import simulate
 from ..input.comparespec import Compare, Curve
 from ..input.sweepspec import Point, Sweep, _digest, point_scenario
 from . import comparison
 from .sampling import Sample, initial_units, refine
-from .store import read_points
+from .store import check_directory, check_fingerprint, read_points
 from .sweep import run_sweep
 
 #: Callback (done, total, what is being done).
@@ -135,7 +134,8 @@ def run_compare(spec: Compare, out: "str | Path", workers: Optional[int] = None,
         Told the runs done in each round (and the range check before).
     """
     out = Path(out).resolve()
-    check_replaceable(out)  # a file, or someone's directory: refused before any work
+    check_directory(out, "compare")  # a file, someone's directory, another command's: refused before any work
+    check_fingerprint(out, spec.fingerprint, "compare")
     plan = _initial_plan(spec)
     stored = _stored(out, spec)
     check_reach(spec, plan, stored, progress)

@@ -18,7 +18,13 @@ Files (each written atomically; ``results.parquet`` last, so its presence means 
                        controller (:class:`~dtclab.runs.tradeoff.Reading`) with the ranking
 ``table.md``           the same tables in Markdown
 ``compare.toml``       the compare file with the resolved base; ``base.toml``: the base alone
+``<y>-vs-<x>.png``     the trade-off figures (:func:`figure_name`, drawn by
+                       :mod:`dtclab.figures.tradeoff`)
 =====================  =========================================================================
+
+beside the store's (``store.sqlite`` and its journal, ``.lock``). The directory's ``.dtclab``
+manifest (kind ``compare``) lists them all (:func:`files`): a comparison, like a sweep, is resumed
+in place and never replaced by another command, and it writes only these names.
 """
 
 from __future__ import annotations
@@ -34,13 +40,15 @@ import pyarrow.parquet as pq
 import tomli_w
 
 from ..common.errors import DtclabInputError
-from ..common.outdir import atomic_file
+from ..common.outdir import add_to_manifest, atomic_file
 from ..engine.metrics import METRIC_KEYS, METRIC_UNITS
 from ..input.sweepspec import point_scenario
 from .sweep import _column
 from .tradeoff import BASES, RANK_RTOL, TRADE_METRICS, levels, pareto, ranking, read
 
 RESULTS, FRONTS, TABLES, TABLE_MD = "results.parquet", "fronts.parquet", "table.json", "table.md"
+#: The store's files (SQLite in WAL mode: its journal files exist while it is open, or after a kill).
+STORE_FILES = ("store.sqlite", "store.sqlite-wal", "store.sqlite-shm", "store.sqlite-journal", ".lock")
 #: What each basis is called in the tables.
 BASIS_TITLES = {"switching_frequency_hz": "At equal switching frequency", "switching_loss_w": "At equal switching loss"}
 
@@ -214,6 +222,17 @@ def _text(path: Path, text: str) -> None:
         tmp.write_text(text, encoding="utf-8")
 
 
+def figure_name(basis: str, metric: str) -> str:
+    """The trade-off figure of ``metric`` against ``basis``: ``ripple_factor-vs-switching_frequency_hz.png``."""
+    return f"{metric}-vs-{basis}.png"
+
+
+def files() -> tuple:
+    """Every file a comparison writes in its directory (what its manifest lists)."""
+    return (*STORE_FILES, RESULTS, FRONTS, TABLES, TABLE_MD, "compare.toml", "base.toml",
+            *(figure_name(b, m) for b in BASES for m in TRADE_METRICS))
+
+
 def result_keys(meta: dict) -> list:
     """The columns of ``results.parquet``."""
     return ["run", "round", "curve", "controller", "control.kind", *meta["axis_keys"], "knob", "knob_value",
@@ -233,6 +252,7 @@ def write(spec, out: Path, runs: list, at: Optional[tuple] = None) -> Comparison
     _text(out / TABLES, json.dumps(tables, indent=1, allow_nan=False) + "\n")
     _text(out / TABLE_MD, markdown(tables))
     _parquet(rows, result_keys(meta), out / RESULTS)
+    add_to_manifest(out, *files())
     return Comparison(out, meta, rows, fronts, tables)
 
 

@@ -20,7 +20,7 @@ from typing import Iterable
 
 from ..common.errors import DtclabInputError
 from ..engine.metrics import METRIC_KEYS
-from ..common.outdir import MARKER, check_parents, mark
+from ..common.outdir import KINDS, MARKER, check_parents, kind_of, make_parents, mark, os_reason
 
 #: Layout of the points table; a store of another layout (another dtclab version) is refused.
 _LAYOUT = "idx,point_key,wall_s," + ",".join(METRIC_KEYS)
@@ -47,18 +47,16 @@ class Store:
     """
 
     def __init__(self, directory: "str | Path", fingerprint: str, *, connect: bool = True, kind: str = "sweep") -> None:
-        d = Path(directory).resolve()
-        if d.exists() and not d.is_dir():
-            raise DtclabInputError("--out", f"{d} is a file, not a directory")
-        check_parents(d)
-        if d.is_dir() and not (d / "store.sqlite").is_file() and any(p.name != ".lock" for p in d.iterdir()):
-            raise DtclabInputError("--out", f"{d} exists and holds no dtclab {kind}; choose another directory")
-        d.mkdir(parents=True, exist_ok=True)
+        d = check_directory(directory, kind)
+        make_parents(d)
         self.directory = d
         self.fingerprint = fingerprint
         self.kind = kind
         self.conn: "sqlite3.Connection | None" = None
-        self._lock = open(d / ".lock", "a+")  # noqa: SIM115 - held for the store's lifetime
+        try:
+            self._lock = open(d / ".lock", "a+")  # noqa: SIM115 - held for the store's lifetime
+        except OSError as exc:
+            raise DtclabInputError("--out", f"cannot write in {d}: {os_reason(exc)}") from None
         try:
             fcntl.flock(self._lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:
@@ -93,10 +91,7 @@ class Store:
                                    "layout differs); delete it, or use another --out directory, to start over")
         if stored.get("fingerprint") != fingerprint:
             self.close()
-            changed = "base or points" if self.kind == "sweep" else "file"
-            raise DtclabInputError(
-                "--out", f"{d} holds the results of a different {self.kind} (its {changed} changed); use "
-                "another --out directory, or delete that one to start over")
+            raise _different(d, self.kind)
         if not (d / MARKER).is_file():
             mark(d, self.kind)
 
@@ -141,6 +136,38 @@ class Store:
             self.conn = None
         if not self._lock.closed:
             self._lock.close()
+
+
+def check_directory(directory: "str | Path", kind: str = "sweep") -> Path:
+    """The checks a store's directory passes before anything is written there (its resolved path):
+    not a file, not inside a result directory, and either new, empty, or holding this ``kind``'s
+    store (a directory written by another dtclab command, or by anyone else, is refused)."""
+    d = Path(directory).resolve()
+    if d.exists() and not d.is_dir():
+        raise DtclabInputError("--out", f"{d} is a file, not a directory")
+    check_parents(d)
+    if d.is_dir() and any(p.name != ".lock" for p in d.iterdir()):
+        found = kind_of(d, store=False)  # (a store without its marker yet: its fingerprint decides)
+        if found in KINDS and found != kind:
+            raise DtclabInputError("--out", f"{d} was written by `dtclab {found}`; a {kind} needs a directory of its "
+                                   "own: choose another one")
+        if not (d / "store.sqlite").is_file():
+            raise DtclabInputError("--out", f"{d} exists and holds no dtclab {kind}; choose another directory")
+    return d
+
+
+def check_fingerprint(directory: "str | Path", fingerprint: str, kind: str = "sweep") -> None:
+    """Refuse, before any work, a directory whose store holds other results than those of
+    ``fingerprint`` (another sweep, another comparison); read-only."""
+    stored, _ = peek(directory)
+    if stored is not None and stored != fingerprint:
+        raise _different(Path(directory).resolve(), kind)
+
+
+def _different(d: Path, kind: str) -> DtclabInputError:
+    changed = "base or points" if kind == "sweep" else "file"
+    return DtclabInputError("--out", f"{d} holds the results of a different {kind} (its {changed} changed); use "
+                            "another --out directory, or delete that one to start over")
 
 
 def _columns(conn: sqlite3.Connection, names: tuple) -> dict[str, list]:

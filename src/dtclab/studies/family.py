@@ -29,9 +29,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..common.outdir import atomic_file
-from ..figures.tradeoff import file_name, write_figures
+from ..figures.tradeoff import write_figures
 from ..input.comparespec import load_compare
-from ..runs.comparison import Comparison
+from ..runs.comparison import Comparison, figure_name
 from ..runs.compare import run_compare
 from .readme import begin_marker, regenerate, splice
 from .verdicts import ordering
@@ -152,7 +152,7 @@ def update(readme: Path, workers: int = 2) -> None:
         write_figures(comp)
         text = splice(readme.read_text(encoding="utf-8"), NAME, readme_section(comp), BEGIN)
         if (root / FIGURE).parent.is_dir():
-            shutil.copyfile(comp.directory / file_name("switching_frequency_hz", "ripple_factor"), root / FIGURE)
+            shutil.copyfile(comp.directory / figure_name("switching_frequency_hz", "ripple_factor"), root / FIGURE)
     with atomic_file(readme) as tmp_file:
         tmp_file.write_text(text, encoding="utf-8")
 
