@@ -120,7 +120,7 @@ def test_the_table_files_hold_the_readings(small):
         for r in cell["readings"].values():
             assert r is None or r["lo"] <= r["value"] <= r["hi"]
     text = (small.directory / "table.md").read_text()
-    assert "### ripple_factor [–] at equal switching_frequency_hz [Hz]" in text and "## At equal switching loss" in text
+    assert "### ripple_factor [–] at equal switching_frequency_hz [Hz]" in text and "## At equal inverter loss" in text
 
 
 @pytest.mark.parametrize("change, key, fragment", [
@@ -301,7 +301,7 @@ def test_killed_and_resumed_it_computes_only_what_is_missing_and_gives_the_same_
 def test_compare_report_and_its_explorer(small, tmp_path):
     text = write_report(small.directory).read_text(encoding="utf-8")
     assert text.count("<img ") == len(BASES) * len(TRADE_METRICS)
-    assert "At equal switching frequency" in text and "At equal switching loss" in text
+    assert "At equal switching frequency" in text and "At equal inverter loss" in text
     assert '<select name="slice:front">' in text and 'name="slice:knob setting"' not in text
     assert "Runs on the fronts of ripple_factor against switching_frequency_hz" in text
     with open_page(small.directory / "report.html") as visit:

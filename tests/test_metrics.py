@@ -158,7 +158,9 @@ def test_commutations_and_reference_at_nodes_count_as_defined():
     t_a, t_b = seg["t"][37], seg["t"][300]  # boundaries exactly at segment starts: [t_a, t_b)
     expected = sum(bin(int(seg["state"][i]) ^ int(seg["state"][i - 1])).count("1")
                    for i in range(1, seg.size) if t_a <= seg["t"][i] < t_b)
-    assert window_switching(machine_preset("kaboli2008").model(), seg, t_a, t_b, 0.0) == (expected, 0.0)
+    m = machine_preset("kaboli2008").model()
+    assert window_switching(m, seg, t_a, t_b, 0.0, 0.0) == (expected, 0.0)
+    assert window_switching(m, seg, t_a, t_b, 0.0, 2e-6)[0] == expected  # dead time moves energy, not counts
     assert expected > 0
 
     ref_times, ref_values = np.array([0.0, 0.01, 0.02]), np.array([5.0, -3.0, 7.0])

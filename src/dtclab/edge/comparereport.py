@@ -31,6 +31,8 @@ from .report import TABLE_ROWS, ReportProgress, _img, _markdown, _palette_png, _
 FRONT, X, KNOB = "front", "f_sw [Hz]", "knob setting"
 #: Explorer rows: runs within this factor of the requested range.
 EXPLORER_MARGIN = 1.6
+#: The loss metrics listed beside each front run.
+LOSSES = ("switching_loss_w", "conduction_loss_w", "inverter_loss_w")
 
 
 def _knob_label(row: dict) -> str:
@@ -69,14 +71,14 @@ def _summary(comp: Comparison) -> str:
 def _fronts_table(comp: Comparison, command: Optional[str]) -> str:
     rows = [r for r in comp.fronts if r["front_x"] == "switching_frequency_hz" and r["front_y"] == "ripple_factor"]
     head = ["controller", *comp.meta["axis_keys"], "knob", "switching_frequency_hz", *TRADE_METRICS,
-            "switching_loss_w", "command"]
+            *LOSSES, "command"]
     body = []
     for r in rows[:TABLE_ROWS]:
         args = [set_argument(k, v) for k, v in comp.fixed(r["controller"]).items()]
         args += [set_argument(k, r[k]) for k in comp.meta["axis_keys"]] + [set_argument(r["knob"], r["knob_value"])]
         cmd = " ".join([command or "dtclab run base.toml"] + [f"--set {a}" for a in args])
         body.append([r["controller"], *(r[k] for k in comp.meta["axis_keys"]), _knob_label(r),
-                     r["switching_frequency_hz"], *(r[m] for m in TRADE_METRICS), r["switching_loss_w"], cmd])
+                     r["switching_frequency_hz"], *(r[m] for m in TRADE_METRICS), *(r[m] for m in LOSSES), cmd])
     more = f"<p>… {len(rows) - TABLE_ROWS} more rows in fronts.parquet.</p>" if len(rows) > TABLE_ROWS else ""
     return _table(head, body) + more
 

@@ -19,6 +19,9 @@ key                        definition
 ``switching_frequency_hz`` average device switching frequency: leg commutations / (6 · window) [Hz]
 ``switching_loss_w``       inverter switching loss: Σ e_sw·|i_x|·Vdc over the leg commutations / window
                            [W] (device model and default ``inverter.e_sw``: :mod:`dtclab.model.losses`)
+``conduction_loss_w``      inverter conduction loss: ``mean(Σ_x v_th·|i_x| + R_on·i_x²)`` over the three
+                           legs [W] (``inverter.threshold_voltage``, ``inverter.on_resistance``)
+``inverter_loss_w``        ``switching_loss_w + conduction_loss_w`` [W]
 ``stator_frequency_hz``    ω₁/2π, the mean angular speed of the stator flux [Hz]
 =========================  ========================================================================
 
@@ -41,7 +44,7 @@ import numba
 import numpy as np
 
 from ..common.errors import DtclabRunError
-from ..model.losses import window_switching
+from ..model.losses import LossModel, inverter_losses
 from .trajectory import GAUSS_W, GAUSS_X, gauss_nodes, sub_intervals
 
 #: Most quadrature nodes the metrics of one run may use (memory guard: about 100 bytes each, so
@@ -61,6 +64,8 @@ METRIC_KEYS = (
     "current_thd",
     "switching_frequency_hz",
     "switching_loss_w",
+    "conduction_loss_w",
+    "inverter_loss_w",
     "stator_frequency_hz",
 )
 
@@ -69,6 +74,7 @@ METRIC_UNITS = {"ripple_factor": "–", "torque_mean": "N·m", "torque_rms_error
                 "torque_bias": "N·m", "flux_mean": "Wb", "flux_rms_error": "Wb", "current_rms": "A",
                 "current_ripple_rms": "A", "current_thd": "–", "switching_frequency_hz": "Hz",
                 "switching_loss_w": "W", "stator_frequency_hz": "Hz"}
+METRIC_UNITS.update({"conduction_loss_w": "W", "inverter_loss_w": "W"})
 
 
 @numba.njit(cache=True)
@@ -164,7 +170,8 @@ def window_moments(t, w, torque, torque_ref, i_s, flux, flux_ref: float, omega1:
 def metrics_from_samples(t: np.ndarray, w: np.ndarray, torque: np.ndarray, torque_ref: np.ndarray,
                          i_s: np.ndarray, psi_s: np.ndarray, flux_ref: float, commutations: int,
                          window: float, phase_stride: int = 1, flux: "np.ndarray | None" = None,
-                         switching_energy_j: "float | None" = None) -> dict:
+                         switching_energy_j: "float | None" = None,
+                         conduction_energy_j: "float | None" = None) -> dict:
     """The metric table from quadrature nodes of any waveform (simulated or analytic).
 
     Parameters
@@ -185,14 +192,17 @@ def metrics_from_samples(t: np.ndarray, w: np.ndarray, torque: np.ndarray, torqu
         Use every n-th node to fit the flux phase (ω₁).
     flux : ndarray, optional
         |ψ_s| at the nodes, if already known [Wb].
-    switching_energy_j : float, optional
-        Switching energy of the commutations inside the window [J] (``switching_loss_w`` is None
-        without it).
+    switching_energy_j, conduction_energy_j : float, optional
+        Switching and conduction energy of the inverter inside the window [J]
+        (``switching_loss_w``, ``conduction_loss_w`` are None without them, ``inverter_loss_w``
+        without either).
     """
     omega1 = mean_angular_speed(t, psi_s, w, phase_stride)
     (t_mean, ref_mean, var_t, mse_t, f_mean, mse_f, mean_i2, i1, mse_r) = window_moments(
         t, w, torque, torque_ref, i_s, np.abs(psi_s) if flux is None else flux, flux_ref, omega1)
     ripple = math.sqrt(mse_r)
+    switching = None if switching_energy_j is None else switching_energy_j / window
+    conduction = None if conduction_energy_j is None else conduction_energy_j / window
     return {
         "ripple_factor": math.sqrt(var_t) / abs(t_mean) if t_mean != 0.0 else None,
         "torque_mean": t_mean,
@@ -205,7 +215,9 @@ def metrics_from_samples(t: np.ndarray, w: np.ndarray, torque: np.ndarray, torqu
         "current_ripple_rms": ripple / math.sqrt(2.0),
         "current_thd": ripple / abs(i1) if abs(i1) > 0.0 else None,
         "switching_frequency_hz": commutations / (6.0 * window),
-        "switching_loss_w": None if switching_energy_j is None else switching_energy_j / window,
+        "switching_loss_w": switching,
+        "conduction_loss_w": conduction,
+        "inverter_loss_w": None if switching is None or conduction is None else switching + conduction,
         "stator_frequency_hz": omega1 / (2.0 * math.pi),
     }
 
@@ -223,7 +235,7 @@ def reference_at(ref_times, ref_values, t):
 
 
 def compute_metrics(m, seg: np.ndarray, t_a: float, t_b: float, flux_ref: float, ref_times: np.ndarray,
-                    ref_values: np.ndarray, e_sw: float) -> dict:
+                    ref_values: np.ndarray, losses: LossModel) -> dict:
     """All metrics of the module table over ``[t_a, t_b]`` of a recorded run.
 
     Parameters
@@ -238,8 +250,8 @@ def compute_metrics(m, seg: np.ndarray, t_a: float, t_b: float, flux_ref: float,
         ψ* [Wb].
     ref_times, ref_values : ndarray
         Piecewise-constant torque reference: value ``ref_values[i]`` from ``ref_times[i]`` [s, N·m].
-    e_sw : float
-        Switching energy per commutation per ampere and volt [J/(A·V)] (``inverter.e_sw``).
+    losses : LossModel
+        The inverter's device model (:mod:`dtclab.model.losses`).
     """
     n = sub_intervals(m, seg, t_a, t_b) * GAUSS_X.size
     if n > MAX_QUADRATURE_NODES:
@@ -249,7 +261,7 @@ def compute_metrics(m, seg: np.ndarray, t_a: float, t_b: float, flux_ref: float,
                              "operation.settle to shorten the window, or lower the speed")
     t, w, psi_s, flux, torque, i_s = gauss_nodes(m, seg, t_a, t_b, GAUSS_X, GAUSS_W)
     t_ref = reference_at(ref_times, ref_values, t)
-    comm, energy = window_switching(m, seg, t_a, t_b, e_sw)
+    comm, e_switching, e_conduction = inverter_losses(m, seg, t_a, t_b, w, i_s, losses)
     # one phase sample per sub-interval (they are at most about 0.25 rad of rotation long)
     return metrics_from_samples(t, w, torque, t_ref, i_s, psi_s, flux_ref, comm, t_b - t_a, GAUSS_X.size, flux,
-                                energy)
+                                e_switching, e_conduction)

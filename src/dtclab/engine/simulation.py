@@ -22,6 +22,7 @@ from .loop import RUNAWAY, dead_time_cache, execute_period_at, plant_state_ok_at
 from ..common.errors import DtclabInputError
 from ..model.machine import rpm_to_rad_s
 from ..model.converter import InverterParams, inverter_params
+from ..model.losses import LossModel
 from ..model.mechanics import MechanicalParams
 from .metrics import compute_metrics
 from ..model.propagation import stator_current
@@ -76,6 +77,12 @@ def inverter_of(sc: Scenario) -> InverterParams:
     """The compiled inverter parameters of a scenario (:mod:`dtclab.model.converter`)."""
     inv = sc.inverter
     return inverter_params(inv.dead_time, inv.threshold_voltage, inv.min_pulse)
+
+
+def loss_model(sc: Scenario) -> LossModel:
+    """The device model the loss metrics use (:mod:`dtclab.model.losses`)."""
+    inv = sc.inverter
+    return LossModel(inv.e_sw, inv.threshold_voltage, inv.on_resistance, inv.dead_time)
 
 
 def initial_state(sc: Scenario) -> tuple[complex, complex]:
@@ -268,7 +275,7 @@ def simulate(scenario: "Scenario | dict | str | None" = None, controller: Option
         _run_python(run, controller, progress)
     seg = run.seg[: run.pst[0]["n_segments"]]
     metrics = compute_metrics(run.m, seg, sc.operation.settle, sc.operation.duration, sc.flux_ref,
-                              run.ref_times, run.ref_values, sc.inverter.e_sw)
+                              run.ref_times, run.ref_values, loss_model(sc))
     metrics["warnings"] = operating_point_warnings(sc, run.plant, run.m, metrics)
     dense = None
     if sc.output.dt > 0:

@@ -50,7 +50,7 @@ RESULTS, FRONTS, TABLES, TABLE_MD = "results.parquet", "fronts.parquet", "table.
 #: The store's files (SQLite in WAL mode: its journal files exist while it is open, or after a kill).
 STORE_FILES = ("store.sqlite", "store.sqlite-wal", "store.sqlite-shm", "store.sqlite-journal", ".lock")
 #: What each basis is called in the tables.
-BASIS_TITLES = {"switching_frequency_hz": "At equal switching frequency", "switching_loss_w": "At equal switching loss"}
+BASIS_TITLES = {"switching_frequency_hz": "At equal switching frequency", "inverter_loss_w": "At equal inverter loss"}
 
 
 @dataclass(frozen=True)

@@ -1,7 +1,7 @@
 """Trade-off curves: Pareto fronts, values at common switching frequencies (or losses), rankings.
 
 For one controller at one operating point, a *front* in (x, y) — x a basis
-(:data:`BASES`: switching frequency, switching loss), y a metric to minimise
+(:data:`BASES`: switching frequency, inverter loss), y a metric to minimise
 (:data:`TRADE_METRICS`) — is the set of its runs that no other run of the curve dominates (lower
 or equal in both, lower in one).
 
@@ -26,7 +26,7 @@ from dataclasses import asdict, dataclass
 from typing import Optional, Sequence
 
 #: x coordinates of the trade-off: what the controllers are compared at equal values of.
-BASES = ("switching_frequency_hz", "switching_loss_w")
+BASES = ("switching_frequency_hz", "inverter_loss_w")
 #: y coordinates: the metrics the fronts minimise.
 TRADE_METRICS = ("ripple_factor", "torque_rms_error", "current_thd")
 #: Two values within this share of each other rank equal.
