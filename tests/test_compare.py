@@ -123,6 +123,29 @@ def test_the_table_files_hold_the_readings(small):
     assert "### ripple_factor [–] at equal switching_frequency_hz [Hz]" in text and "## At equal inverter loss" in text
 
 
+def test_the_automatic_loss_values_lie_in_the_span_every_controller_covers_at_each_operating_point(small):
+    block = next(b for b in small.tables["bases"] if b["basis"] == "inverter_loss_w")
+    lo, hi = small.meta["f_range"]
+    checked = 0
+    for j, values in enumerate(block["at_by_op"]):
+        spans = []
+        for i, (_, op) in enumerate(small.meta["curves"]):
+            if op == j:
+                xs = [r["inverter_loss_w"] for r in small.fronts if r["curve"] == i and r["front_x"] == "inverter_loss_w"
+                      and lo <= r["switching_frequency_hz"] <= hi]
+                spans.append((min(xs), max(xs)))
+        a, b = max(s[0] for s in spans), min(s[1] for s in spans)
+        cells = [c["at"] for t in block["tables"][:1] for c in t["cells"] if c["op"] == j]
+        assert cells == values and len(values) >= 2
+        if a < b:
+            assert all(a * (1 - 1e-9) <= v <= b * (1 + 1e-9) for v in values)
+            # inside the common span every controller has a reading
+            assert all(r is not None for t in block["tables"] for c in t["cells"] if c["op"] == j
+                       for r in c["readings"].values())
+            checked += 1
+    assert checked >= 1 and block["at"] == sorted({v for vs in block["at_by_op"] for v in vs})
+
+
 @pytest.mark.parametrize("change, key, fragment", [
     (lambda d: d["controllers"][0].update({"control.kind": "nope"}), "controllers[0].control.kind", "one of"),
     (lambda d: d["controllers"][0].update({"knob": "control.table"}), "controllers[0].knob", "not a continuous numeric"),

@@ -11,7 +11,7 @@ import random
 import pytest
 
 from dtclab.runs.sampling import MIN_WIDTH, SHAPE_METRICS, Sample, initial_units, refine
-from dtclab.runs.tradeoff import levels, pareto, ranking, read
+from dtclab.runs.tradeoff import groups, levels, pareto, ranking, read
 
 
 def _dominates(a, b) -> bool:
@@ -40,9 +40,15 @@ def test_a_reading_is_linear_in_log_x_between_neighbours_and_exact_at_a_run():
     hit = read(xs, ys, runs, 1000.0)
     assert (hit.value, hit.lo, hit.hi, hit.left, hit.right) == (1.0, 1.0, 1.0, 8, 8)
     assert read(xs, ys, runs, 99.0) is None and read(xs, ys, runs, 4001.0) is None and read([], [], [], 1.0) is None
+    # runs beyond the front's end, all dominated by its last (more switching, no lower ripple): the
+    # curve reaches there, and the best it attains at x <= x* is the last front run's value
+    flat = read(xs, ys, runs, 4500.0, reach=6000.0)
+    assert (flat.value, flat.lo, flat.hi, flat.left, flat.right) == (0.5, 0.5, 0.5, 9, 9)
+    assert read(xs, ys, runs, 6001.0, reach=6000.0) is None and read(xs, ys, runs, 99.0, reach=6000.0) is None
 
 
 def test_ranking_groups_values_within_the_tolerance():
+    assert groups({"a": 1.0, "b": 1.04, "c": 1.2, "d": None, "e": 1.26}) == [["a", "b"], ["c", "e"]]
     assert ranking({"a": 1.0, "b": 1.04, "c": 1.2, "d": None, "e": 1.26}) == "a = b < c = e"
     assert ranking({"x": 2.0, "y": 1.0}, rtol=0.0) == "y < x"
     assert ranking({"p": 1.0, "q": 1.0}) == "p = q" and ranking({"a": None}) == ""

@@ -4,7 +4,7 @@ In each panel (log–log) every run of a controller is a small faint dot and its
 line through ringed dots (the front's runs); the requested switching-frequency range is shaded
 and the table's values are dotted vertical lines. The x range is the requested range widened by
 :data:`MARGIN` on each side (for a loss basis: the span of the fronts' runs inside the requested
-frequency range, widened the same way); the y range fits the points inside it. Every drawn
+frequency range, widened by :data:`LOSS_MARGIN`); the y range fits the points inside it. Every drawn
 artist carries a gid (``"runs:<controller>"``, ``"front:<controller>"``) so tests can read back
 what was drawn.
 """
@@ -30,6 +30,9 @@ from .smallmultiples import CATEGORICAL, Figure  # noqa: E402
 
 #: Factor the x range extends beyond the requested range on each side.
 MARGIN = 1.6
+#: The same beyond the loss fronts' span (the conduction loss is a floor common to all controllers:
+#: their losses differ by less than their frequencies).
+LOSS_MARGIN = 1.1
 #: Panels per row.
 COLUMNS = 3
 
@@ -40,7 +43,7 @@ def _x_range(comp: Comparison, basis: str) -> tuple[float, float]:
         xs = [r[basis] for r in comp.fronts if r["front_x"] == basis and r[basis] and lo <= r["switching_frequency_hz"] <= hi]
         if not xs:
             xs = [r[basis] for r in comp.rows if r[basis]] or [1.0]
-        lo, hi = min(xs), max(xs)
+        return min(xs) / LOSS_MARGIN, max(xs) * LOSS_MARGIN
     return lo / MARGIN, hi * MARGIN
 
 
@@ -49,8 +52,15 @@ def _positive(*values) -> bool:
 
 
 def _ticks(axis, lo: float, hi: float) -> None:
-    """Major ticks at 1-2-5 values labelled as plain numbers, unlabelled minor ticks."""
-    major = levels(lo, hi)
+    """Major ticks at 1-2-5 values labelled as plain numbers (in a range too narrow for two of
+    them, at round values with one or two significant digits), unlabelled minor ticks."""
+    major = [v for v in levels(lo, hi) if round(v / 10.0 ** math.floor(math.log10(v)), 9) in (1.0, 2.0, 5.0)]
+    for mantissas in (range(1, 10), range(10, 100, 2), range(10, 100)):
+        if len(major) >= 2:
+            break
+        major = [m * 10.0 ** k for k in range(math.floor(math.log10(lo)) - 2, math.ceil(math.log10(hi)) + 1)
+                 for m in mantissas if lo <= m * 10.0 ** k <= hi]
+        major = [float(f"{v:.6g}") for v in major][:: max(1, len(major) // 6)]
     if len(major) > 7:
         major = [v for v in major if f"{v:g}"[0] in "1"] or major
     axis.set_major_locator(matplotlib.ticker.FixedLocator(major))
@@ -69,7 +79,7 @@ def tradeoff_figure(comp: Comparison, basis: str, metric: str) -> Figure:
     fig, axes = plt.subplots(nrows, cols, figsize=(4.3 * cols, 3.5 * nrows), squeeze=False)
     cmap = plt.get_cmap(CATEGORICAL)
     x0, x1 = _x_range(comp, basis)
-    at = next(b["at"] for b in comp.tables["bases"] if b["basis"] == basis)
+    at = next(b["at_by_op"] for b in comp.tables["bases"] if b["basis"] == basis)
     for j in range(len(ops)):
         ax = axes[j // cols][j % cols]
         ys = []
@@ -85,7 +95,7 @@ def tradeoff_figure(comp: Comparison, basis: str, metric: str) -> Figure:
             ys += [y for x, y in runs if x0 <= x <= x1]
         if basis == "switching_frequency_hz":
             ax.axvspan(*comp.meta["f_range"], color="0.93", zorder=0, lw=0)
-        for x in at:
+        for x in at[j]:
             ax.axvline(x, color="0.6", lw=0.7, ls=":", zorder=1)
         ax.set_xscale("log")
         ax.set_yscale("log")

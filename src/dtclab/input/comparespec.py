@@ -8,7 +8,7 @@ machine.preset = "kaboli2008"
 [compare]
 switching_frequency_hz = [500.0, 5000.0]   # the range each curve must cover [Hz] (required)
 at = [1000.0, 2000.0, 5000.0]   # table frequencies [Hz]; default: 1-2-5 values in the range
-at_loss_w = [1.0, 2.0]          # table inverter losses [W]; default: 1-2-5 values in the runs' span
+at_loss_w = [35.0, 40.0]        # table inverter losses [W]; default: per operating point (runs/comparison.py)
 initial = 9                     # knob values per curve in the first round
 resolution = 16                 # segments per decade along a curve (log–log) before it is refined
 max_runs = 48                   # runs per curve at most

@@ -15,7 +15,12 @@ Files (each written atomically; ``results.parquet`` last, so its presence means 
                        ``front_rank`` (position along the front, ascending x)
 ``table.json``         the comparison's settings, each curve's coverage, and per basis the value
                        of every trade-off metric at every ``at`` value per operating point and
-                       controller (:class:`~dtclab.runs.tradeoff.Reading`) with the ranking
+                       controller (:class:`~dtclab.runs.tradeoff.Reading`) with the ranking;
+                       ``at_by_op`` the values of each operating point (automatic losses are
+                       per operating point: 1-2-5 values — else its ends and their geometric
+                       mean — in the span every controller's loss front covers there, inside the
+                       requested frequency range; where they share none, from the median of the
+                       controllers' lowest losses to the median of their highest)
 ``table.md``           the same tables in Markdown
 ``compare.toml``       the compare file with the resolved base; ``base.toml``: the base alone
 ``<y>-vs-<x>.png``     the trade-off figures (:func:`figure_name`, drawn by
@@ -31,6 +36,7 @@ from __future__ import annotations
 
 import json
 import math
+import statistics
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Optional
@@ -125,15 +131,32 @@ def front_rows(rows: list, n_curves: int) -> list[dict]:
     return out
 
 
-def _at_values(basis: str, given: Optional[tuple], f_range: list, rows: list, fronts: list) -> tuple[list, bool]:
+def _at_values(basis: str, given: Optional[tuple], meta: dict, fronts: list) -> tuple[list, bool]:
+    """The table's x values per operating point, and whether they were chosen automatically."""
+    n_ops = len(meta["operating_points"])
     if given:
-        return list(given), False
+        return [list(given)] * n_ops, False
     if basis == "switching_frequency_hz":
-        return levels(*f_range), True
-    lo, hi = f_range  # losses: the span of the loss fronts' runs inside the frequency range
-    xs = [r[basis] for r in fronts if r["front_x"] == basis and r[basis] is not None
-          and lo <= r["switching_frequency_hz"] <= hi]
-    return (levels(min(xs), max(xs)) if xs else []), True
+        return [levels(*meta["f_range"])] * n_ops, True
+    lo, hi = meta["f_range"]  # losses: where the loss fronts' runs inside the frequency range lie
+    curves = {i: j for i, (_, j) in enumerate(meta["curves"])}
+    spans: dict = {}
+    for r in fronts:
+        if r["front_x"] == basis and r[basis] is not None and lo <= r["switching_frequency_hz"] <= hi:
+            spans.setdefault(curves[r["curve"]], {}).setdefault(r["curve"], []).append(r[basis])
+    out = []
+    for j in range(n_ops):
+        per_curve = spans.get(j, {})
+        if not per_curve:
+            out.append([])
+            continue
+        lows = sorted(min(xs) for xs in per_curve.values())
+        highs = sorted(max(xs) for xs in per_curve.values())
+        a, b = lows[-1], highs[0]  # the span every controller covers
+        if not a < b or len(per_curve) < sum(1 for i in curves.values() if i == j):
+            a, b = statistics.median(lows), statistics.median(highs)
+        out.append(levels(a, b) if a < b else levels(lows[0], highs[-1]))
+    return out, True
 
 
 def build_tables(meta: dict, rows: list, fronts: list, at: Optional[tuple], at_loss: Optional[tuple]) -> dict:
@@ -145,25 +168,31 @@ def build_tables(meta: dict, rows: list, fronts: list, at: Optional[tuple], at_l
         f = [r["switching_frequency_hz"] for r in rows if r["curve"] == i and r["switching_frequency_hz"] is not None]
         coverage.append({"controller": name, "op": j, "runs": sum(r["curve"] == i for r in rows),
                          "f_min": min(f, default=None), "f_max": max(f, default=None)})
+    reach: dict = {}  # the largest x of each curve's runs, per basis
+    for i, (name, j) in enumerate(meta["curves"]):
+        mine = [r for r in rows if r["curve"] == i]
+        reach[(name, j)] = {b: max((r[b] for r in mine if r[b] is not None), default=None) for b in BASES}
     bases = []
     for basis, given in zip(BASES, (at, at_loss)):
-        values, automatic = _at_values(basis, given, meta["f_range"], rows, fronts)
+        by_op, automatic = _at_values(basis, given, meta, fronts)
         tables = []
         for metric in TRADE_METRICS:
             cells = []
             for j in range(len(meta["operating_points"])):
                 front = {name: [r for r in fronts if r["curve"] == curves[(name, j)] and r["front_x"] == basis
                                 and r["front_y"] == metric] for name in names}
-                for x in values:
+                for x in by_op[j]:
                     readings = {}
                     for name in names:
                         fr = front[name]
-                        got = read([r[basis] for r in fr], [r[metric] for r in fr], [r["run"] for r in fr], x)
+                        got = read([r[basis] for r in fr], [r[metric] for r in fr], [r["run"] for r in fr], x,
+                                   reach[(name, j)].get(basis))
                         readings[name] = None if got is None else got.as_dict()
                     cells.append({"op": j, "at": x, "readings": readings,
                                   "ranking": ranking({n: (v["value"] if v else None) for n, v in readings.items()})})
             tables.append({"metric": metric, "cells": cells})
-        bases.append({"basis": basis, "at": values, "automatic": automatic, "tables": tables})
+        bases.append({"basis": basis, "at": sorted({x for xs in by_op for x in xs}), "at_by_op": by_op,
+                      "automatic": automatic, "tables": tables})
     return {**meta, "rank_rtol": RANK_RTOL, "coverage": coverage, "bases": bases}
 
 

@@ -13,7 +13,9 @@ knobs: the switching frequency counts commutations in the window, and the ripple
 commutation is gained or lost, so nothing smooth is known between two runs. The interpolated
 value is therefore only a reading of the curve; the band says what the runs around it measured,
 and the ranking treats values within :data:`RANK_RTOL` of each other as equal. Outside the
-front's span the value is ``None``: the controller does not reach ``x*`` with its knob's range.
+front's span the value is ``None`` where the controller does not reach ``x*`` with its knob's range;
+where its runs reach beyond the front's last run but are all dominated by it (a higher frequency
+that brings no lower ripple), the value is that last run's: the best it attains at ``x ≤ x*``.
 
 **Ranking.** The controllers' values at one ``x*`` in ascending order, grouped: a value more than
 :data:`RANK_RTOL` above the first of its group starts a new group (``a < b = c``).
@@ -78,11 +80,16 @@ class Reading:
         return asdict(self)
 
 
-def read(front_x: Sequence[float], front_y: Sequence[float], runs: Sequence[int], at: float) -> Optional[Reading]:
+def read(front_x: Sequence[float], front_y: Sequence[float], runs: Sequence[int], at: float,
+         reach: Optional[float] = None) -> Optional[Reading]:
     """The value at ``at`` along a front given in ascending x (``runs``: their run indices);
-    None outside the front's span."""
-    if not front_x or not (front_x[0] <= at <= front_x[-1]):
+    None below the front and beyond ``reach`` (the largest x any run of the curve has; default the
+    front's end). Between the front's end and ``reach`` every run is dominated by the front's last:
+    the value there is that run's (the best the curve attains at x ≤ ``at``), its band that value."""
+    if not front_x or not front_x[0] <= at <= max(front_x[-1], reach if reach is not None else -math.inf):
         return None
+    if at > front_x[-1]:
+        return Reading(front_y[-1], front_y[-1], front_y[-1], runs[-1], runs[-1])
     for x, y, r in zip(front_x, front_y, runs):
         if x == at:
             return Reading(y, y, y, r, r)
@@ -95,19 +102,26 @@ def read(front_x: Sequence[float], front_y: Sequence[float], runs: Sequence[int]
     return Reading(yl + w * (yr - yl), min(yl, yr), max(yl, yr), runs[k - 1], runs[k])
 
 
-def ranking(values: "dict[str, Optional[float]]", rtol: float = RANK_RTOL) -> str:
-    """``"a < b = c"``: the names with a value (≥ 0), ascending, grouped within ``rtol`` (module
-    docstring); ties in value keep the names' order."""
+def groups(values: "dict[str, Optional[float]]", rtol: float = RANK_RTOL) -> list[list[str]]:
+    """The names with a value, ascending, in groups of equal values (module docstring: a value
+    more than ``rtol`` above the first of its group starts a new one); ties in value keep the
+    names' order."""
     ranked = sorted(((v, i, name) for i, (name, v) in enumerate(values.items()) if v is not None))
-    text, first = "", None
+    out: list[list[str]] = []
+    first = None
     for v, _, name in ranked:
-        if first is None:
-            text, first = name, v
-        elif v > first * (1.0 + rtol):
-            text, first = f"{text} < {name}", v
+        if first is None or v > first * (1.0 + rtol):
+            out.append([name])
+            first = v
         else:
-            text = f"{text} = {name}"
-    return text
+            out[-1].append(name)
+    return out
+
+
+def ranking(values: "dict[str, Optional[float]]", rtol: float = RANK_RTOL) -> str:
+    """``"a < b = c"``: the names with a value (≥ 0), ascending, grouped within ``rtol``
+    (:func:`groups`)."""
+    return " < ".join(" = ".join(g) for g in groups(values, rtol))
 
 
 def levels(lo: float, hi: float) -> list[float]:
