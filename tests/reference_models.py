@@ -136,3 +136,22 @@ def evaluate(pieces, times):
         y = pieces[k][5](t)
         out[n] = complex(y[0], y[1])
     return out
+
+
+def pole_pieces(current_at, commands, legs, t_stop, t_start=0.0):
+    """The pieces ``[(t0, t1, q, sgn), …]`` of ``[t_start, t_stop]`` between inverter events, with the
+    legs' pole states ``q`` and held current signs ``sgn`` on each: ``legs`` driven by ``commands``
+    [(t, state), …], the signs taken from ``current_at(times)`` (a trajectory's stator current)."""
+    pieces, t, c = [], 0.0, 0
+    while t < t_stop:
+        i_now = current_at([t])[0]
+        if t in legs.until:
+            legs.blank_end(t, i_now)
+        while c < len(commands) and commands[c][0] <= t + 1e-15:
+            legs.command(t, commands[c][1], i_now)
+            c += 1
+        t_next = min(commands[c][0] if c < len(commands) else t_stop, legs.next_end(t), t_stop)
+        if t_next - max(t, t_start) > 1e-15:
+            pieces.append((max(t, t_start), t_next, np.array(legs.q(t)), np.array(legs.sgn)))
+        t = t_next
+    return pieces

@@ -13,7 +13,7 @@ import pytest
 from scipy.special import roots_legendre
 
 import dtclab
-from reference_models import A, Legs, bits, evaluate, magnetic_energy, phase_currents, replay
+from reference_models import A, Legs, bits, evaluate, magnetic_energy, phase_currents, pole_pieces, replay
 
 DATA = Path(__file__).parent / "data"
 TS = 100e-6
@@ -272,28 +272,18 @@ def test_energy_balance_with_inverter_losses():
     x, w = roots_legendre(6)
     e_dc = e_dev = e_cu = e_mech = 0.0
     m = machine.model()
-    t, c, T = 0.0, 0, sc.operation.duration
-    while t < T:
-        i_now = res.current_at([t])[0]
-        if t in legs.until:
-            legs.blank_end(t, i_now)
-        while c < len(commands) and commands[c][0] <= t + 1e-15:
-            legs.command(t, commands[c][1], i_now)
-            c += 1
-        t_next = min(commands[c][0] if c < len(commands) else T, legs.next_end(t), T)
-        if t_next - t > 1e-15:
-            q, sgn = legs.q(t), list(legs.sgn)
-            tn = t + 0.5 * (t_next - t) * (x + 1)
-            ps, pr = res.state_at(tn)
-            i_s = m.cs_s * ps + m.cs_r * pr
-            i_r = m.cr_s * ps + m.cr_r * pr
-            i_abc = np.array(phase_currents(i_s))
-            hw = 0.5 * (t_next - t) * w
-            e_dc += hw @ (vdc * np.array(q) @ i_abc)
-            e_dev += hw @ (vth * np.array(sgn) @ i_abc + r_on * (i_abc ** 2).sum(axis=0))
-            e_cu += hw @ (1.5 * (machine.Rs * np.abs(i_s) ** 2 + machine.Rr * np.abs(i_r) ** 2))
-            e_mech += hw @ (m.kt * (ps * np.conj(pr)).imag * omega_m)
-        t = t_next
+    T = sc.operation.duration
+    for t, t_next, q, sgn in pole_pieces(res.current_at, commands, legs, T):
+        tn = t + 0.5 * (t_next - t) * (x + 1)
+        ps, pr = res.state_at(tn)
+        i_s = m.cs_s * ps + m.cs_r * pr
+        i_r = m.cr_s * ps + m.cr_r * pr
+        i_abc = np.array(phase_currents(i_s))
+        hw = 0.5 * (t_next - t) * w
+        e_dc += hw @ (vdc * q @ i_abc)
+        e_dev += hw @ (vth * sgn @ i_abc + r_on * (i_abc ** 2).sum(axis=0))
+        e_cu += hw @ (1.5 * (machine.Rs * np.abs(i_s) ** 2 + machine.Rr * np.abs(i_r) ** 2))
+        e_mech += hw @ (m.kt * (ps * np.conj(pr)).imag * omega_m)
     ps0, pr0 = res.state_at([0.0])
     ps1, pr1 = res.state_at([T])
     d_mag = magnetic_energy(machine, ps1[0], pr1[0]) - magnetic_energy(machine, ps0[0], pr0[0])

@@ -24,7 +24,7 @@ from scipy.special import roots_legendre
 import dtclab
 from dtclab.model.losses import E_SW_DEFAULT, R_ON_CLASS, V_TH_CLASS, _abs_quadratic
 
-from reference_models import Legs, current_ode, magnetic_energy, phase_currents, replay
+from reference_models import Legs, current_ode, magnetic_energy, phase_currents, pole_pieces, replay
 from test_converter import commands_of, start_currents
 
 A = np.exp(2j * np.pi / 3)
@@ -216,18 +216,7 @@ def test_conduction_loss_closes_the_energy_balance():
     t_a, t_b = sc.operation.settle, sc.operation.duration
     legs = Legs(vdc, sc.inverter.dead_time, v_th)
     commands = _commands(res, sc)
-    pieces, t, c = [], 0.0, 0
-    while t < t_b:  # the pole states and held signs piece by piece (events as the engine has them)
-        i_now = res.current_at([t])[0]
-        if t in legs.until:
-            legs.blank_end(t, i_now)
-        while c < len(commands) and commands[c][0] <= t + 1e-15:
-            legs.command(t, commands[c][1], i_now)
-            c += 1
-        t_next = min(commands[c][0] if c < len(commands) else t_b, legs.next_end(t), t_b)
-        if t_next - max(t, t_a) > 1e-15:
-            pieces.append((max(t, t_a), t_next, np.array(legs.q(t)), np.array(legs.sgn)))
-        t = t_next
+    pieces = pole_pieces(res.current_at, commands, legs, t_b, t_a)  # pole states and held signs per piece
 
     def abc(times):
         return np.array(phase_currents(res.current_at(times)))

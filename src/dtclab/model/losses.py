@@ -233,16 +233,12 @@ def conduction_energy(w, i_s, v_th: float, r_on: float) -> float:
 
 
 def inverter_losses(m, seg, t_a: float, t_b: float, w, i_s, model: LossModel) -> tuple:
-    """The inverter's losses over the window ``[t_a, t_b]`` of a recorded run (module docstring).
+    """The inverter's losses over the window ``[t_a, t_b]`` [s] of a recorded run (module docstring).
 
     Parameters
     ----------
-    m : ElectricalModel
-        The plant model the segments were propagated with.
-    seg : ndarray (SEGMENT_DTYPE)
-        The recorded exact solution.
-    t_a, t_b : float
-        Window [s].
+    m, seg, t_a, t_b
+        As for :func:`window_switching`.
     w, i_s : ndarray
         The window's quadrature weights [s] and the stator current at the nodes [A]: 3-point
         Gauss–Legendre, sub-interval by sub-interval (:func:`dtclab.engine.trajectory.gauss_nodes`).
