@@ -1,7 +1,8 @@
 """The family comparison (examples/compare-family.toml): the README's section is what a fresh run
-renders, the verdicts on Kaboli's and Shyu's claims are pinned (a change of physics that flips
-one fails here), the claim rule on made-up tables, every curve covers the requested range, and
-the range error the README quotes is the command's."""
+renders, the verdicts on Kaboli's and Shyu's claims at equal switching frequency and at equal
+inverter loss and the family's ranking are pinned (a change of physics that flips one fails here),
+the claim and ranking rules on made-up tables, every curve covers the requested range, and the
+range error the README quotes is the command's."""
 
 from __future__ import annotations
 
@@ -13,14 +14,20 @@ import pytest
 from dtclab.common.errors import DtclabInputError
 from dtclab.input.comparespec import load_compare
 from dtclab.runs.compare import run_compare
-from dtclab.studies.family import BEGIN, CLAIMS, EXAMPLE, NAME, claim_verdict, readme_section
+from dtclab.studies.family import BEGIN, CLAIMS, EXAMPLE, NAME, claim_verdict, family_ranking, readme_section
 from dtclab.studies.readme import extract
 
 ROOT = Path(__file__).resolve().parent.parent
 README = ROOT / "README.md"
 
-#: The published verdicts (README, "The DTC family at equal switching frequency").
-PINNED = {"kaboli2008": "holds in 1 of 12 cells", "shyu2010": "holds in 5 of 12 cells"}
+#: The published verdicts (README, "The DTC family at equal switching frequency and equal loss"):
+#: (claim, basis) -> status, each computed with the claim's tolerance (5 % for δ, 1 % for the rms).
+F, P = "switching_frequency_hz", "inverter_loss_w"
+PINNED = {("kaboli2008", F): "holds in 1 of 12 cells", ("kaboli2008", P): "does not hold",
+          ("shyu2010", F): "holds in 5 of 12 cells", ("shyu2010", P): "holds in 2 of 8 cells"}
+#: The family's ranking (mean competition rank over the complete cells): first and last places.
+RANKED = {(F, "ripple_factor"): ("shyu", {"svm", "deadbeat"}), (F, "torque_rms_error"): ({"kang_sul", "shyu"}, "predictive"),
+          (P, "ripple_factor"): ({"kang_sul", "shyu"}, "mptc"), (P, "torque_rms_error"): ("conventional", "mptc")}
 
 
 @pytest.fixture(scope="module")
@@ -34,12 +41,27 @@ def test_the_readme_section_is_what_a_fresh_run_renders(family):
 
 
 def test_the_verdicts_on_the_papers_claims_are_pinned(family):
-    assert {c.key: claim_verdict(family.tables, c)["status"] for c in CLAIMS} == PINNED
+    assert {(c.key, b): claim_verdict(family.tables, c, b)["status"] for c in CLAIMS for b in (F, P)} == PINNED
     kaboli = claim_verdict(family.tables, CLAIMS[0])
-    assert kaboli["counts"] == {"lower": 1, "equal": 5, "higher": 6}
-    # at 1300 rpm, where the delay matters most, predictive is higher at every frequency
-    assert {c["word"] for c in kaboli["cells"] if family.meta["operating_points"][c["op"]]["operation.speed_rpm"] == 1300} \
-        == {"higher"}
+    assert kaboli["counts"] == {"lower": 1, "equal": 6, "higher": 5}
+    # at 1300 rpm, where the delay matters most, predictive is higher at every frequency and every loss
+    for basis in (F, P):
+        cells = claim_verdict(family.tables, CLAIMS[0], basis)["cells"]
+        assert {c["word"] for c in cells if family.meta["operating_points"][c["op"]]["operation.speed_rpm"] == 1300} \
+            == {"higher"}
+
+
+def _places(names):
+    return names if isinstance(names, set) else {names}
+
+
+def test_the_familys_ranking_is_pinned(family):
+    for (basis, metric), (first, last) in RANKED.items():
+        r = family_ranking(family.tables, basis, metric)
+        order = [name for name, _ in r["order"]]
+        assert len(order) == 7 and r["cells"] >= 5, (basis, metric, r)
+        assert set(order[: len(_places(first))]) == _places(first), (basis, metric, r)
+        assert set(order[-len(_places(last)):]) == _places(last), (basis, metric, r)
 
 
 def test_every_curve_of_the_family_covers_the_requested_range(family):
@@ -57,6 +79,16 @@ def _tables(cells: list) -> dict:
         out.append({"op": 0, "at": 1000.0 * (i + 1), "readings": {
             "predictive": None if a is None else {"value": a}, "conventional": None if b is None else {"value": b}}})
     return {"bases": [{"basis": "switching_frequency_hz", "tables": [{"metric": "ripple_factor", "cells": out}]}]}
+
+
+def test_the_ranking_rule_on_made_up_numbers():
+    tables = {"controllers": [{"name": n} for n in "abc"], "rank_rtol": 0.05, "bases": [{"basis": F, "tables": [
+        {"metric": "ripple_factor", "cells": [
+            {"readings": {"a": {"value": 1.0}, "b": {"value": 1.02}, "c": {"value": 2.0}}},  # a = b < c: 1, 1, 3
+            {"readings": {"a": {"value": 3.0}, "b": {"value": 1.0}, "c": {"value": 2.0}}},  # b < c < a: 3, 1, 2
+            {"readings": {"a": {"value": 1.0}, "b": None, "c": {"value": 0.5}}}]}]}]}  # incomplete: not counted
+    r = family_ranking(tables, F, "ripple_factor")
+    assert r == {"cells": 2, "order": [("b", 1.0), ("a", 2.0), ("c", 2.5)]}
 
 
 @pytest.mark.parametrize("cells, status", [

@@ -1,5 +1,7 @@
 """The DTC family on trade-off curves (``examples/compare-family.toml``): the papers' claims at
-equal switching frequency, decided from the comparison's table, and the README's section.
+equal switching frequency and at equal inverter loss, decided from the comparison's tables, the
+family's ranking, and the README's section — all generated from whatever controllers the
+comparison holds.
 
 The claims, each in its paper's own metric:
 
@@ -8,12 +10,17 @@ The claims, each in its paper's own metric:
 * Shyu et al. 2010: Shyu's two-step duty-ratio design has a lower rms torque ripple than Kang &
   Sul's.
 
-In every cell of the table at equal switching frequency (an operating point and a table
-frequency) where both controllers reach that frequency, their interpolated values are ordered
-with :func:`dtclab.studies.verdicts.ordering` — equal within the claim's tolerance (5 % for δ, as
-the Kaboli study's "two δ are equal"; 1 % for the rms ripple, as the Shyu study's) — and the
-claim's status is computed: ``holds`` (lower in every cell), ``does not hold`` (lower in none),
-``holds in k of n cells`` otherwise, ``undecided`` where no cell has both.
+In every cell of a table at equal switching frequency or equal inverter loss (an operating point
+and a table value) where both controllers have a value, the two are ordered with
+:func:`dtclab.studies.verdicts.ordering` — equal within the claim's tolerance (5 % for δ, as the
+Kaboli study's "two δ are equal"; 1 % for the rms ripple, as the Shyu study's) — and the claim's
+status is computed: ``holds`` (lower in every cell), ``does not hold`` (lower in none), ``holds in
+k of n cells`` otherwise, ``undecided`` where no cell has both.
+
+**Ranking.** In each cell where every controller has a value, each gets its competition rank in
+the cell's ranking (:func:`dtclab.runs.tradeoff.groups`, values within 5 % equal: ``a < b = c < d``
+ranks 1, 2, 2, 4); the family's ranking in a table orders the controllers by their mean rank over
+those cells.
 
 Regenerate the README section (and ``docs/img/compare-family-ripple.png``) after a change of
 physics — this runs the comparison, about ten seconds on two cores::
@@ -24,15 +31,19 @@ physics — this runs the comparison, about ten seconds on two cores::
 from __future__ import annotations
 
 import shutil
+import statistics
 import tempfile
+import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
 from ..common.outdir import atomic_file
+from ..engine.metrics import METRIC_UNITS
 from ..figures.tradeoff import write_figures
 from ..input.comparespec import load_compare
 from ..runs.comparison import Comparison, figure_name
 from ..runs.compare import run_compare
+from ..runs.tradeoff import BASES, RANK_RTOL, groups
 from .readme import begin_marker, regenerate, splice
 from .verdicts import ordering
 
@@ -43,6 +54,17 @@ BEGIN = begin_marker(NAME, COMMAND, "the comparison's table.json")
 EXAMPLE = Path("examples") / "compare-family.toml"
 #: The README's figure: ripple factor against switching frequency.
 FIGURE = Path("docs") / "img" / "compare-family-ripple.png"
+#: Wall time of the comparison on two cores, for the README's command line (bench_compare.py).
+MEASURED = "~10 s on two cores"
+#: How each basis is named in the text, and its column in the tables.
+BASIS_WORDS = {"switching_frequency_hz": "switching frequency", "inverter_loss_w": "inverter loss"}
+BASIS_COLUMNS = {"switching_frequency_hz": "f_sw [Hz]", "inverter_loss_w": "P_inv [W]"}
+#: Names of the built-in controllers in the text.
+LABELS = {"conventional": "conventional (Takahashi)", "predictive": "predictive (Kaboli)", "kang_sul": "Kang–Sul",
+          "shyu": "Shyu", "svm": "DTC-SVM", "deadbeat": "deadbeat", "mptc": "FS-MPTC"}
+#: The metrics the README's tables show.
+README_METRICS = {"ripple_factor": "Ripple factor δ (Kaboli eq. 14)", "torque_rms_error": "Rms torque error (Shyu's rms "
+                  "torque ripple)"}
 
 
 @dataclass(frozen=True)
@@ -66,13 +88,16 @@ CLAIMS = (
 )
 
 
-def claim_verdict(tables: dict, claim: Claim) -> dict:
-    """The claim's status at equal switching frequency and the ordering in every cell (module
-    docstring): ``{"status", "cells": [{"op", "at", "better", "worse", "word"}], "counts"}``."""
-    block = next(b for b in tables["bases"] if b["basis"] == "switching_frequency_hz")
-    table = next(t for t in block["tables"] if t["metric"] == claim.metric)
+def _cells(tables: dict, basis: str, metric: str) -> list:
+    block = next(b for b in tables["bases"] if b["basis"] == basis)
+    return next(t for t in block["tables"] if t["metric"] == metric)["cells"]
+
+
+def claim_verdict(tables: dict, claim: Claim, basis: str = "switching_frequency_hz") -> dict:
+    """The claim's status at equal ``basis`` and the ordering in every cell (module docstring):
+    ``{"status", "cells": [{"op", "at", "better", "worse", "word"}], "counts"}``."""
     cells = []
-    for cell in table["cells"]:
+    for cell in _cells(tables, basis, claim.metric):
         a, b = cell["readings"].get(claim.better), cell["readings"].get(claim.worse)
         if a is not None and b is not None:
             cells.append({"op": cell["op"], "at": cell["at"], "better": a["value"], "worse": b["value"],
@@ -89,6 +114,26 @@ def claim_verdict(tables: dict, claim: Claim) -> dict:
     return {"status": status, "cells": cells, "counts": counts}
 
 
+def family_ranking(tables: dict, basis: str, metric: str) -> dict:
+    """The family's ranking in one table (module docstring): ``{"cells": n, "order": [(name, mean
+    rank)]}``, ascending mean rank (ties keep the controllers' order)."""
+    names = [c["name"] for c in tables["controllers"]]
+    ranks: dict = {n: [] for n in names}
+    n = 0
+    for cell in _cells(tables, basis, metric):
+        values = {name: (cell["readings"][name] or {}).get("value") for name in names}
+        if any(v is None for v in values.values()):
+            continue
+        n += 1
+        below = 0
+        for group in groups(values, tables.get("rank_rtol", RANK_RTOL)):
+            for name in group:
+                ranks[name].append(below + 1)
+            below += len(group)
+    order = sorted(((statistics.fmean(r), i, name) for i, (name, r) in enumerate(ranks.items()) if r))
+    return {"cells": n, "order": [(name, mean) for mean, _, name in order]}
+
+
 def _op(tables: dict, j: int) -> str:
     op = tables["operating_points"][j]
     return ", ".join(f"{v:g} rpm" if k == "operation.speed_rpm" else f"{k} = {v}" for k, v in op.items()) or "–"
@@ -100,47 +145,79 @@ def _value(metric: str, v: "float | None") -> str:
     return f"{100 * v:.2f} %" if metric in ("ripple_factor", "current_thd") else f"{v:.3g}"
 
 
-def _table(tables: dict, metric: str) -> str:
+def _table(tables: dict, basis: str, metric: str) -> str:
     names = [c["name"] for c in tables["controllers"]]
-    block = next(b for b in tables["bases"] if b["basis"] == "switching_frequency_hz")
-    cells = next(t for t in block["tables"] if t["metric"] == metric)["cells"]
-    lines = ["| speed | f_sw [Hz] | " + " | ".join(names) + " | ranking (lowest first) |",
+    lines = [f"| speed | {BASIS_COLUMNS[basis]} | " + " | ".join(names) + " | ranking (lowest first) |",
              "|" + "|".join(" --- " for _ in range(len(names) + 3)) + "|"]
-    for c in cells:
+    for c in _cells(tables, basis, metric):
         vals = [_value(metric, (c["readings"][n] or {}).get("value")) for n in names]
-        lines.append(f"| {_op(tables, c['op'])} | {c['at']:g} | " + " | ".join(vals) + f" | {c['ranking'] or '–'} |")
+        lines.append(f"| {_op(tables, c['op'])} | {c['at']:.4g} | " + " | ".join(vals) + f" | {c['ranking'] or '–'} |")
     return "\n".join(lines)
 
 
-def _verdict_line(tables: dict, claim: Claim) -> str:
-    v = claim_verdict(tables, claim)
+def _verdict_line(tables: dict, claim: Claim, basis: str) -> str:
+    v = claim_verdict(tables, claim, basis)
+    unit = METRIC_UNITS[basis]
     parts = []
     for word in ("lower", "equal", "higher"):
-        where = [f"{_op(tables, c['op'])} {c['at']:g} Hz" for c in v["cells"] if c["word"] == word]
+        where = [f"{_op(tables, c['op'])} {c['at']:.4g} {unit}" for c in v["cells"] if c["word"] == word]
         if where:
             parts.append(f"{word} at {', '.join(where)}")
-    return (f"* **{claim.who}** ({claim.text}): at equal switching frequency the claim **{v['status']}** — "
-            f"{claim.better}'s {claim.metric} against {claim.worse}'s: {'; '.join(parts) or 'no common frequency'} "
-            f"(equal = within {100 * claim.rtol:g} %).")
+    return (f"  * at equal {BASIS_WORDS[basis]} the claim **{v['status']}** — {claim.better}'s {claim.metric} "
+            f"against {claim.worse}'s: {'; '.join(parts) or 'no common value'}.")
+
+
+def _ranking_line(tables: dict, basis: str, metric: str) -> str:
+    r = family_ranking(tables, basis, metric)
+    order = ", ".join(f"{name} {mean:.1f}" for name, mean in r["order"])
+    return f"* {metric} at equal {BASIS_WORDS[basis]} ({r['cells']} cells): {order or '–'}."
+
+
+def _setting(base: dict, section: str, key: str):
+    return base.get(section, {}).get(key)
+
+
+def _controllers_table(tables: dict) -> str:
+    lines = ["| controller | knob | range | fixed settings |", "| --- | --- | --- | --- |"]
+    for c in tables["controllers"]:
+        fixed = ", ".join(f"`{k} = {v}`" for k, v in c["fixed"].items() if k != "control.kind") or "–"
+        lines.append(f"| {c['name']}: {LABELS.get(c['kind'], c['kind'])} | `{c['knob']}` | "
+                     f"{c['range'][0]:g} … {c['range'][1]:g} | {fixed} |")
+    return "\n".join(lines)
 
 
 def readme_section(comp: Comparison) -> str:
-    """The README's section of the family comparison, generated from its tables."""
+    """The README's section of the family comparison, generated from its tables and base."""
     t = comp.tables
-    runs = len(comp.rows)
-    lines = ["```bash", "dtclab compare examples/compare-family.toml --out out/compare-family   # ~10 s on two cores",
-             "dtclab report out/compare-family", "```", "",
-             "Conventional, predictive (Kaboli), Kang–Sul and Shyu DTC on the 5.5 kW machine, T* = 10 N·m, one-period",
-             "delay, Vdc = 540 V, at three speeds; each controller's knob is its control period `control.ts`",
-             "(hysteresis controllers with a torque band of 0.05 N·m), sampled until every curve covers 500–5000 Hz",
-             f"({runs} runs). Ripple factor δ at equal switching frequency (read along each curve's Pareto front):", "",
-             _table(t, "ripple_factor"), "", "Rms torque error (Shyu's rms torque ripple) at equal switching frequency:",
-             "", _table(t, "torque_rms_error"), "",
-             f"![ripple factor against switching frequency, one panel per speed]({FIGURE.as_posix()})", "",
-             "The verdicts, computed from these tables (tolerances as in the studies above):", ""]
-    lines += [_verdict_line(t, c) for c in CLAIMS]
-    lines += ["", "The same at equal switching loss, the current THD, and the bands between the neighbouring runs are "
-              "in `out/compare-family/table.md`."]
+    base = tomllib.loads((comp.directory / "base.toml").read_text(encoding="utf-8"))
+    inv, ctl, op = base["inverter"], base["control"], base["operation"]
+    speeds = sorted({o.get("operation.speed_rpm") for o in t["operating_points"] if "operation.speed_rpm" in o})
+    lo, hi = t["f_range"]
+    lines = ["```bash", f"dtclab compare {EXAMPLE.as_posix()} --out out/{NAME}   # {MEASURED}",
+             f"dtclab report out/{NAME}", "```", "",
+             f"{len(t['controllers'])} controllers on the {base['machine']['preset']} machine, T* = {op['torque_ref']:g} N·m, "
+             f"{'one-period' if ctl['delay'] == 1 else 'no'} computation delay, Vdc = {inv['vdc']:g} V, at "
+             f"{', '.join(f'{s:g}' for s in speeds)} rpm; inverter devices: threshold voltage {inv['threshold_voltage']:g} V, "
+             f"on-resistance {1e3 * inv['on_resistance']:g} mΩ, switching energy {inv['e_sw']:.3g} J/(A·V) (the "
+             f"600 V / 30 A class, see [Inverter losses](#inverter-losses)), dead time {1e6 * inv['dead_time']:g} µs, "
+             f"the flux estimator {'compensating' if ctl.get('deadtime_compensation') else 'not compensating'} the "
+             f"device drops. Each controller's knob, sampled until every curve covers {lo:g}–{hi:g} Hz "
+             f"({len(comp.rows)} runs):", "", _controllers_table(t), ""]
+    for basis in BASES:
+        for metric, title in README_METRICS.items():
+            lines += [f"{title} at equal {BASIS_WORDS[basis]} (read along each curve's Pareto front):", "",
+                      _table(t, basis, metric), ""]
+    lines += [f"![ripple factor against switching frequency, one panel per speed]({FIGURE.as_posix()})", "",
+              "The verdicts, computed from these tables (tolerances as in the studies above):", ""]
+    for claim in CLAIMS:
+        lines.append(f"* **{claim.who}** ({claim.text}; equal = within {100 * claim.rtol:g} %):")
+        lines += [_verdict_line(t, claim, basis) for basis in BASES]
+    lines += ["", f"The family's ranking: each controller's mean rank (1 = lowest; values within "
+              f"{100 * t.get('rank_rtol', RANK_RTOL):g} % rank equal) over the cells where all "
+              f"{len(t['controllers'])} have a value:", ""]
+    lines += [_ranking_line(t, basis, metric) for basis in BASES for metric in README_METRICS]
+    lines += ["", f"The current THD, the bands between the neighbouring runs and every table value are in "
+              f"`out/{NAME}/table.md`; the loss figures in `out/{NAME}/*-vs-inverter_loss_w.png`."]
     return "\n".join(lines) + "\n"
 
 
