@@ -11,8 +11,8 @@ Ownership: every result directory holds a marker ``.dtclab``, a JSON manifest
 ``{"kind": "run", "files": [...]}`` of the command that wrote it and every file it wrote. A
 target is replaced only
 
-* by the same kind of command (``run``, ``tune``, ``reproduce``; a ``sweep`` directory is never
-  replaced: sweeps resume in place),
+* by the same kind of command (``run``, ``tune``, ``reproduce``; a ``sweep`` or ``compare``
+  directory is never replaced: they resume in place),
 * when it holds nothing beyond its manifest (a file added by hand is named, and nothing is
   touched),
 * when it is not, and does not contain, the current directory (the shell would be left in a
@@ -36,7 +36,9 @@ from .interrupts import deferred_interrupts
 #: Every result directory dtclab writes carries this marker (its manifest).
 MARKER = ".dtclab"
 #: The commands that write result directories (a marker's ``kind``).
-KINDS = ("run", "tune", "reproduce", "sweep")
+KINDS = ("run", "tune", "reproduce", "sweep", "compare")
+#: The kinds that resume in place: their directories are never replaced, by any command.
+RESUMABLE = ("sweep", "compare")
 #: The files that make a directory a sweep's (it is never replaced by another command).
 SWEEP_FILES = ("store.sqlite", ".lock")
 
@@ -145,8 +147,8 @@ def check_replaceable(target: Path, kind: str, key: str = "--out") -> None:
     if found not in KINDS:
         raise DtclabInputError(key, f"{target} has a damaged {MARKER} marker, or one of an older dtclab: remove the "
                                "directory or choose another one")
-    if found == "sweep" and kind != "sweep":
-        raise DtclabInputError(key, f"{target} is a sweep's directory (store.sqlite): `dtclab {kind}` never replaces "
+    if found in RESUMABLE and kind != found:
+        raise DtclabInputError(key, f"{target} is a {found}'s directory (store.sqlite): `dtclab {kind}` never replaces "
                                "it; choose another directory")
     if found != kind:
         raise DtclabInputError(key, f"{target} was written by `dtclab {found}`, not `dtclab {kind}`: choose another "
@@ -176,11 +178,13 @@ def mark(directory: Path, kind: str) -> None:
     write_manifest(directory, kind)
 
 
-def add_to_manifest(directory: Path, name: str) -> None:
-    """Record that dtclab wrote ``directory/name`` (e.g. a report) in its manifest, if it has one."""
+def add_to_manifest(directory: Path, *names: str) -> None:
+    """Record that dtclab wrote ``directory/name`` for each of ``names`` (e.g. a report) in its
+    manifest, if it has one."""
     manifest = read_marker(directory)
     if manifest and isinstance(manifest.get("files"), list) and isinstance(manifest.get("kind"), str):
-        write_manifest(directory, manifest["kind"], [*manifest["files"], name])
+        if not set(names) <= set(manifest["files"]):
+            write_manifest(directory, manifest["kind"], [*manifest["files"], *names])
 
 
 def _write_replacing(path: Path, text: str) -> None:

@@ -29,8 +29,8 @@ from markdown_it import MarkdownIt  # noqa: E402
 
 from .. import __version__  # noqa: E402
 from ..common.errors import DtclabInputError  # noqa: E402
-from ..engine.metrics import METRIC_KEYS  # noqa: E402
-from ..common.outdir import add_to_manifest, atomic_file  # noqa: E402
+from ..engine.metrics import METRIC_KEYS, METRIC_UNITS  # noqa: E402
+from ..common.outdir import add_to_manifest, atomic_file, kind_of  # noqa: E402
 from ..figures.heatmaps import Heatmaps  # noqa: E402
 from ..figures.panels import fixed_slice  # noqa: E402
 from ..figures.smallmultiples import SmallMultiples  # noqa: E402
@@ -39,9 +39,6 @@ from ..figures.sweeptable import SweepTable  # noqa: E402
 from ..input.sweepspec import check_report  # noqa: E402
 from .explorer import EXPLORER_MARK, explorer_head, explorer_html  # noqa: E402
 
-UNITS = {"ripple_factor": "–", "torque_mean": "N·m", "torque_rms_error": "N·m", "torque_std": "N·m",
-         "torque_bias": "N·m", "flux_mean": "Wb", "flux_rms_error": "Wb", "current_rms": "A",
-         "current_ripple_rms": "A", "current_thd": "–", "switching_frequency_hz": "Hz", "stator_frequency_hz": "Hz"}
 #: Most points a sweep report lists in its table (all are plotted).
 TABLE_ROWS = 500
 #: A sweep.toml larger than this [bytes] is not parsed whole for its [report] table.
@@ -167,7 +164,7 @@ _TUNE_FIELDS = {"key": str, "metric": str, "target": _NUMBER, "tolerance": _NUMB
 
 def _run_body(d: Path) -> str:
     metrics = _json(d / "metrics.json", _METRIC_FIELDS)
-    rows = [[k, metrics.get(k), UNITS.get(k, "")] for k in METRIC_KEYS if k in metrics]
+    rows = [[k, metrics.get(k), METRIC_UNITS.get(k, "")] for k in METRIC_KEYS if k in metrics]
     parts = ["<h2>Metrics</h2>", _table(["metric", "value", "unit"], rows)]
     warnings = metrics.get("warnings")
     if isinstance(warnings, list) and warnings:
@@ -264,10 +261,8 @@ def _axes_text(table: SweepTable) -> str:
     return _table(["swept key", "values", "kind", "values (first 8)"], rows)
 
 
-def _sweep_sections(d: Path, table, swept: list, progress: Optional[ReportProgress]) -> str:
-    """The body of a sweep report from its results table."""
-    metrics = [m for m in METRIC_KEYS if m in table.column_names]
-    steps = 3 + 2 * len(metrics) if table.num_rows else 2
+def stepper(progress: Optional[ReportProgress], steps: int) -> Callable[[str], None]:
+    """A function telling ``progress`` each step of ``steps`` as it begins (0, 1, …)."""
     done = 0
 
     def step(what: str) -> None:
@@ -276,10 +271,17 @@ def _sweep_sections(d: Path, table, swept: list, progress: Optional[ReportProgre
             progress(done, steps, what)
         done += 1
 
+    return step
+
+
+def _sweep_sections(d: Path, table, swept: list, progress: Optional[ReportProgress]) -> str:
+    """The body of a sweep report from its results table."""
+    metrics = [m for m in METRIC_KEYS if m in table.column_names]
+    step = stepper(progress, 3 + 2 * len(metrics) if table.num_rows else 2)
     step(f"reading {table.num_rows:,} points")
     parts = [f"<p>{table.num_rows} points; swept keys: {html.escape(', '.join(swept))}.</p>"]
     if table.num_rows:
-        sweep = SweepTable.from_arrow(table, swept, metrics, UNITS)
+        sweep = SweepTable.from_arrow(table, swept, metrics, METRIC_UNITS)
         spec = _report_table(d)
         try:
             layout = sweep_layout(sweep, spec)
@@ -301,7 +303,7 @@ def _sweep_sections(d: Path, table, swept: list, progress: Optional[ReportProgre
             if heat is not None:
                 figures.append(_img(_palette_png(heat.fig), f"{heat.title} — {heat.caption}"))
             opened = " open" if i == 0 else ""
-            parts.append(f"<details{opened}><summary>{html.escape(metric)} [{html.escape(UNITS.get(metric, ''))}]"
+            parts.append(f"<details{opened}><summary>{html.escape(metric)} [{html.escape(METRIC_UNITS.get(metric, ''))}]"
                          f"</summary>{''.join(figures)}</details>")
         plt.close(multiples.fig)
         if maps is not None:
@@ -339,6 +341,10 @@ def render_report(directory: "str | Path", progress: Optional[ReportProgress] = 
     d = Path(directory)
     if not d.is_dir():
         raise DtclabInputError("DIRECTORY", f"not a directory: {d}")
+    if (d / "compare.toml").is_file() or kind_of(d, store=False) == "compare":
+        from .comparereport import compare_body
+
+        return "compare", _page(f"Comparison — {d.name}", "compare", compare_body(d, progress))
     if (d / "results.parquet").is_file():
         return "sweep", _page(f"Sweep — {d.name}", "sweep", _sweep_body(d, progress))
     if (d / "store.sqlite").is_file():
@@ -355,7 +361,8 @@ def render_report(directory: "str | Path", progress: Optional[ReportProgress] = 
         body = "".join(f"<h2>{html.escape(p.name)}</h2>{_study_body(p)}" for p in studies)
         return "reproduce", _page(f"Reproduced studies — {d.name}", "reproduce", body)
     raise DtclabInputError("DIRECTORY", f"{d} is not a dtclab result directory (expected metrics.json from "
-                           "`dtclab run`, results.parquet from `dtclab sweep`, or study folders from `dtclab reproduce`)")
+                           "`dtclab run`, results.parquet from `dtclab sweep` or `dtclab compare`, or study folders "
+                           "from `dtclab reproduce`)")
 
 
 #: Written into every report page: an existing report.html is replaced only when it holds this.

@@ -26,6 +26,7 @@ from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, ValidationError,
 
 from ..common.errors import DtclabInputError
 from ..common.records import MAX_HORIZON
+from ..model.losses import E_SW_DEFAULT
 from ..model.machine import MachineParams, machine_preset, preset_names, rpm_to_rad_s
 from ..model.steady import steady_state
 
@@ -79,6 +80,7 @@ class InverterSection(BaseModel):
     threshold_voltage: float = _f(0.0, "V", ge=0, le=1e4)
     on_resistance: float = _f(0.0, "Ω", ge=0, le=1e3)
     min_pulse: float = _f(0.0, "s", ge=0, le=1e-3)
+    e_sw: float = _f(E_SW_DEFAULT, "J/(A·V)", ge=0, le=1e-3)  # switching energy per commutation / (|i|·Vdc)
 
 
 class ControlSection(BaseModel):

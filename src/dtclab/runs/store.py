@@ -46,20 +46,12 @@ class Store:
         different sweep, or its store is unreadable.
     """
 
-    def __init__(self, directory: "str | Path", fingerprint: str, *, connect: bool = True) -> None:
-        d = Path(directory).resolve()
-        if d.exists() and not d.is_dir():
-            raise DtclabInputError("--out", f"{d} is a file, not a directory")
-        check_parents(d)
-        if d.is_dir() and not (d / "store.sqlite").is_file() and any(p.name != ".lock" for p in d.iterdir()):
-            kind = kind_of(d)
-            if kind in KINDS and kind != "sweep":
-                raise DtclabInputError("--out", f"{d} was written by `dtclab {kind}`; a sweep needs a directory of its "
-                                       "own: choose another one")
-            raise DtclabInputError("--out", f"{d} exists and holds no dtclab sweep; choose another directory")
+    def __init__(self, directory: "str | Path", fingerprint: str, *, connect: bool = True, kind: str = "sweep") -> None:
+        d = check_directory(directory, kind)
         make_parents(d)
         self.directory = d
         self.fingerprint = fingerprint
+        self.kind = kind
         self.conn: "sqlite3.Connection | None" = None
         try:
             self._lock = open(d / ".lock", "a+")  # noqa: SIM115 - held for the store's lifetime
@@ -69,7 +61,7 @@ class Store:
             fcntl.flock(self._lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:
             self._lock.close()
-            raise DtclabInputError("--out", f"{d} is in use by another dtclab sweep; wait for it or "
+            raise DtclabInputError("--out", f"{d} is in use by another dtclab {kind}; wait for it or "
                                    "choose another directory") from None
         if connect:
             self.connect()
@@ -99,11 +91,9 @@ class Store:
                                    "layout differs); delete it, or use another --out directory, to start over")
         if stored.get("fingerprint") != fingerprint:
             self.close()
-            raise DtclabInputError(
-                "--out", f"{d} holds the results of a different sweep (its base or points changed); use "
-                "another --out directory, or delete that one to start over")
+            raise _different(d, self.kind)
         if not (d / MARKER).is_file():
-            mark(d, "sweep")
+            mark(d, self.kind)
 
     def __enter__(self) -> "Store":
         return self
@@ -138,9 +128,7 @@ class Store:
     def columns(self) -> dict[str, list]:
         """Every committed point by index, as columns: ``idx``, ``wall_s`` and one per metric
         (None where undefined)."""
-        names = ("idx", "wall_s", *METRIC_KEYS)
-        rows = self.conn.execute(f"SELECT {', '.join(names)} FROM points ORDER BY idx").fetchall()
-        return {name: list(col) for name, col in zip(names, zip(*rows))} if rows else {name: [] for name in names}
+        return _columns(self.conn, ("idx", "wall_s", *METRIC_KEYS))
 
     def close(self) -> None:
         if self.conn is not None:
@@ -148,6 +136,60 @@ class Store:
             self.conn = None
         if not self._lock.closed:
             self._lock.close()
+
+
+def check_directory(directory: "str | Path", kind: str = "sweep") -> Path:
+    """The checks a store's directory passes before anything is written there (its resolved path):
+    not a file, not inside a result directory, and either new, empty, or holding this ``kind``'s
+    store (a directory written by another dtclab command, or by anyone else, is refused)."""
+    d = Path(directory).resolve()
+    if d.exists() and not d.is_dir():
+        raise DtclabInputError("--out", f"{d} is a file, not a directory")
+    check_parents(d)
+    if d.is_dir() and any(p.name != ".lock" for p in d.iterdir()):
+        found = kind_of(d, store=False)  # (a store without its marker yet: its fingerprint decides)
+        if found in KINDS and found != kind:
+            raise DtclabInputError("--out", f"{d} was written by `dtclab {found}`; a {kind} needs a directory of its "
+                                   "own: choose another one")
+        if not (d / "store.sqlite").is_file():
+            raise DtclabInputError("--out", f"{d} exists and holds no dtclab {kind}; choose another directory")
+    return d
+
+
+def check_fingerprint(directory: "str | Path", fingerprint: str, kind: str = "sweep") -> None:
+    """Refuse, before any work, a directory whose store holds other results than those of
+    ``fingerprint`` (another sweep, another comparison); read-only."""
+    stored, _ = peek(directory)
+    if stored is not None and stored != fingerprint:
+        raise _different(Path(directory).resolve(), kind)
+
+
+def _different(d: Path, kind: str) -> DtclabInputError:
+    changed = "base or points" if kind == "sweep" else "file"
+    return DtclabInputError("--out", f"{d} holds the results of a different {kind} (its {changed} changed); use "
+                            "another --out directory, or delete that one to start over")
+
+
+def _columns(conn: sqlite3.Connection, names: tuple) -> dict[str, list]:
+    rows = conn.execute(f"SELECT {', '.join(names)} FROM points ORDER BY idx").fetchall()
+    return {name: list(col) for name, col in zip(names, zip(*rows))} if rows else {name: [] for name in names}
+
+
+def read_points(directory: "str | Path", fingerprint: str) -> dict[str, list]:
+    """The committed points of the store in ``directory`` as columns (``idx``, ``point_key``,
+    ``wall_s``, one per metric), read-only, no lock; empty columns where there is no store or it
+    holds another fingerprint."""
+    names = ("idx", "point_key", "wall_s", *METRIC_KEYS)
+    path = Path(directory).resolve() / "store.sqlite"
+    if path.is_file():
+        with contextlib.closing(sqlite3.connect(f"{path.as_uri()}?mode=ro", uri=True, timeout=5.0)) as conn:
+            try:
+                meta = dict(conn.execute("SELECT key, value FROM meta"))
+                if meta.get("fingerprint") == fingerprint and meta.get("layout") == _LAYOUT:
+                    return _columns(conn, names)
+            except sqlite3.DatabaseError:
+                pass
+    return {name: [] for name in names}
 
 
 def peek(directory: "str | Path") -> tuple["str | None", set[int]]:
