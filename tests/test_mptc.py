@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import cmath
-import itertools
 import math
 
 import numpy as np
@@ -62,14 +61,51 @@ def _cost(plant, x, sw, seq, tref, psi_ref, t_nom, psi_nom, lam_f, lam_sw):
     return total
 
 
+_STATE_ARRAY = np.array([(0, 0, 0)] + [STATES[v] for v in range(1, 7)])
+
+
+def _all_costs(plant, x, sw, horizon, tref, psi_ref, t_nom, psi_nom, lam_f, lam_sw) -> np.ndarray:
+    """:func:`_cost` of every one of the 7^N sequences at once, in ``itertools.product`` order
+    (sequence i has the base-7 digits of i, the first vector the most significant)."""
+    x = np.asarray(x)[None, :]
+    sw = np.asarray(sw)[None, :]
+    total = np.zeros(1)
+    volts = np.asarray(plant.volts)
+    for _ in range(horizon):
+        v = np.tile(np.arange(7), len(total))
+        x, sw, total = np.repeat(x, 7, axis=0), np.repeat(sw, 7, axis=0), np.repeat(total, 7)
+        st = _STATE_ARRAY[v].copy()
+        zero = v == 0  # the fewest-commutation zero state: 000 unless the previous state has 2 or 3 legs up
+        st[zero] = np.where(sw[zero].sum(axis=1, keepdims=True) <= 1, 0, 1)
+        x = x @ plant.phi.T + plant.gamma[None, :] * volts[v][:, None]
+        torque = 1.5 * plant.pp * (np.conj(x[:, 0]) * (x @ plant.cs)).imag
+        total = total + (((tref - torque) / t_nom) ** 2 + lam_f * ((psi_ref - np.abs(x[:, 0])) / psi_nom) ** 2
+                         + lam_sw * (st != sw).sum(axis=1))
+        sw = st
+    return total
+
+
+def _state_in(res, t):
+    """The switching state the plant runs just after ``t`` (legs a, b, c)."""
+    seg = res.segments
+    s = int(seg["state"][np.searchsorted(seg["t"], t + 1e-9 * 133e-6, side="left") - 1])
+    return ((s >> 2) & 1, (s >> 1) & 1, s & 1)
+
+
 def _state_before(res, t):
     seg = res.segments
     s = int(seg["state"][np.searchsorted(seg["t"], t - 1e-12 * 133e-6, side="left") - 1])
     return ((s >> 2) & 1, (s >> 1) & 1, s & 1)
 
 
-@pytest.mark.parametrize("horizon, delay", [(1, 0), (2, 0), (2, 1), (3, 0)])
+@pytest.mark.parametrize("horizon, delay", [(1, 0), (2, 0), (2, 1), (3, 0), (4, 1), (5, 0)])
 def test_chosen_vector_is_the_brute_force_optimum_over_the_exact_plant(horizon, delay):
+    """Every period (every 3rd for N = 3, 4, 5: ~30 periods): the logged cost is the minimum over
+    all 7^N sequences on the test's plant; the vector the plant receives in the applied period is
+    the logged one (the zero vector resolved by the test's own rule) and an optimal first move
+    (within 1e-9 of the minimum: ties included). (That cost is then never above the greedy
+    sequence's, the issue's criterion, by optimality; the greedy cost is computed as a check of
+    the brute force itself.)"""
     lam_f, lam_sw = 1.0, 2e-3
     sc = dtclab.load_scenario(None, {"control.kind": "mptc", "control.horizon": horizon, "control.delay": delay,
                                      "control.estimator": "ideal", "control.switching_weight": lam_sw,
@@ -80,29 +116,32 @@ def test_chosen_vector_is_the_brute_force_optimum_over_the_exact_plant(horizon, 
     ts = sc.control.ts
     plant = Plant(p, p.pp * 1300 * 2 * math.pi / 60, ts, sc.inverter.vdc)
     args = (sc.operation.torque_ref, sc.flux_ref, p.T_nom, p.psi_nom, lam_f, lam_sw)
-    compared = 0
-    for k in range(20, sc.n_periods - 1, 3 if horizon == 3 else 1):
+    periods = range(20, sc.n_periods - 1, 1 if horizon <= 2 else 3)
+    decided = 0
+    for k in periods:
         t_apply = (k + delay) * ts
         ps, pr = res.state_at([t_apply])
         x0 = np.array([ps[0], pr[0]])
         sw0 = _state_before(res, t_apply)
-        costs = {seq: _cost(plant, x0, sw0, seq, *args) for seq in itertools.product(range(7), repeat=horizon)}
-        best_seq = min(costs, key=costs.get)
-        per_first = sorted(min(c for s, c in costs.items() if s[0] == v) for v in range(7))
+        costs = _all_costs(plant, x0, sw0, horizon, *args)
+        best = costs.min()
+        per_first = costs.reshape(7, -1).min(axis=1)
         row = res.log[k]
-        assert row["cost"] == pytest.approx(costs[best_seq], rel=1e-9)
-        # the horizon-N optimum is never above the greedy (horizon-1 choice, repeated) over N steps
+        assert row["cost"] == pytest.approx(best, rel=1e-9)
+        applied = _state_in(res, t_apply)
+        assert applied == _resolve(int(row["vector"]), sw0)
+        first = [v for v in range(7) if _resolve(v, sw0) == applied]
+        assert min(per_first[v] for v in first) <= best * (1 + 1e-9)
+        decided += sorted(per_first)[1] - best >= 1e-9 * best  # no tie: the optimum's first vector is unique
+        # the brute force against the scalar cost, and the greedy sequence (horizon-1 choices repeated)
         x, sw, greedy = x0, sw0, []
         for _ in range(horizon):
             v = min(range(7), key=lambda v: _cost(plant, x, sw, (v,), *args))
             greedy.append(v)
             sw, x = _resolve(v, sw), plant.step(x, v)
-        assert row["cost"] <= costs[tuple(greedy)] * (1 + 1e-12)
-        if per_first[1] - per_first[0] < 1e-9 * per_first[0]:
-            continue  # a tie: either vector is optimal
-        assert row["vector"] == best_seq[0]
-        compared += 1
-    assert compared > 0.9 * len(range(20, sc.n_periods - 1, 3 if horizon == 3 else 1))
+        index = sum(v * 7 ** (horizon - 1 - j) for j, v in enumerate(greedy))
+        assert costs[index] == pytest.approx(_cost(plant, x0, sw0, tuple(greedy), *args), rel=1e-12)
+    assert decided > 0.9 * len(periods)
 
 
 def test_switching_penalty_trades_ripple_for_commutations():
