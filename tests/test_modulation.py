@@ -97,10 +97,15 @@ def test_engine_applies_the_svm_reference_exactly_with_six_commutations_per_peri
     checked = 0
     for k in range(50, sc.n_periods - 1):
         row = res.log[k - 1]  # delay 1: decided in period k − 1
-        assert row["t_apply"] == pytest.approx(k * ts)
         if row["saturated"]:
             continue
         idx = np.nonzero(periods == k)[0]
+        # the plant's switching instants (not the controller's log) are centred in period k:
+        # the sequence starts at t_k and its six instants are symmetric about t_k + Ts/2
+        # (measured to 1.7e-14 Ts: the instants are absolute times, rounded at t ≈ 0.03 s)
+        starts = seg["t"][idx] - k * ts
+        assert len(idx) == 7 and abs(starts[0]) <= 1e-13 * ts
+        assert np.allclose(starts[1:] + starts[1:][::-1], ts, rtol=0, atol=1e-13 * ts)
         applied = sum(_voltage(bits[i]) * seg["dt"][i] for i in idx)
         assert abs(applied - row["vs_ref"]) <= 1e-14 * abs(row["vs_ref"])  # measured ≤ 1e-15
         legs = [_legs(bits[i - 1], bits[i]) for i in idx]  # from the previous period's last state on

@@ -44,15 +44,18 @@ def test_finite_set_mpc_in_plain_python_tracks_torque_and_flux():
 
 @pytest.mark.parametrize("delay", [0, 1])
 def test_compiled_user_mpc_decides_as_the_builtin_mptc(delay):
-    """The example, written against the public interface with its own prediction code, and
-    dtclab's MPTC (N = 1, no switching penalty) are the same algorithm: the same vectors."""
+    """A consistency check, not an independent one: the example is written against the public
+    interface but predicts with dtclab's own compiled blocks (``refresh_speed``,
+    ``advance_period``, ``free_response``), as dtclab's MPTC (N = 1, no switching penalty) does —
+    the same arithmetic, so the same run to the bit: every segment (start, length, switching
+    state, fluxes) and the log's reference. (The brute-force test of ``test_mptc.py`` is the
+    independent check of the algorithm.)"""
     mod = _load("mpc_controller")
     sc = dtclab.load_scenario(None, dict(SHORT, **{"control.delay": delay}))
     user = dtclab.simulate(sc, controller=mod.COMPILED_MPC)
     builtin = dtclab.simulate(sc.model_copy(update={"control": sc.control.model_copy(update={"kind": "mptc"})}))
-    assert np.mean(user.log["vector"] == builtin.log["vector"]) > 0.999
-    assert user.metrics["ripple_factor"] == pytest.approx(builtin.metrics["ripple_factor"], rel=1e-3)
-    assert np.allclose(user.log["t_apply"], builtin.log["t_apply"])  # filled in by the engine
+    assert np.array_equal(user.segments, builtin.segments)
+    assert np.array_equal(user.log["vector"], builtin.log["vector"])
     assert np.array_equal(user.log["torque_ref"], builtin.log["torque_ref"])
 
 
