@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import cmath
 import functools
 import math
 from pathlib import Path
@@ -182,3 +183,106 @@ def test_start_from_a_demagnetised_machine(kind):
                                                                      "operation.initial": "zero"}))).metrics
         bt, bf = DEMAGNETISED_BOUNDS[kind]
         assert abs(m["torque_mean"] - 10.0) < bt and abs(m["flux_mean"] - 0.65) < bf, (delay, m)
+
+
+# -- a torque step tells DTC-SVM from deadbeat (same steady-state ripple by design) -----------------
+
+STEP = {"operation.duration": 0.16, "operation.settle": 0.155, "output.dt": 0.0, "control.estimator": "ideal",
+        "operation.torque_steps": [[0.15, 20.0]]}  # exact model, delay 1 compensated: the controller knows the state
+A3 = cmath.exp(2j * math.pi / 3)
+
+
+def _applied_volt_seconds(res, k: int, ts: float, vdc: float) -> complex:
+    """∫u dt over period k from the recorded switching states, with the test's own voltage formula."""
+    seg = res.segments
+    sel = np.floor(seg["t"] / ts + 1e-9).astype(int) == k
+    legs = [((s >> 2) & 1, (s >> 1) & 1, s & 1) for s in seg["state"][sel]]
+    return sum(2 / 3 * vdc * (a + A3 * b + A3 * A3 * c) * d for (a, b, c), d in zip(legs, seg["dt"][sel]))
+
+
+def _hexagon(theta: float, vdc: float, ts: float) -> float:
+    """|V| [V·s] of the volt-second hexagon's boundary at angle θ (apothem Vdc/√3·Ts over cos)."""
+    return vdc / math.sqrt(3.0) * ts / math.cos((theta % (math.pi / 3)) - math.pi / 6)
+
+
+def _step_run(kind: str):
+    sc = dtclab.load_scenario(None, dict(STEP, **{"control.kind": kind}))
+    res = dtclab.simulate(sc)
+    k0 = int(math.ceil(0.15 / sc.control.ts - 1e-6))  # the first period whose sample sees T* = 20 N·m
+    return sc, res, k0
+
+
+def test_after_a_torque_step_deadbeat_hits_the_references_at_every_period_end_after_one_at_the_hexagon():
+    """Deadbeat: the period after the step cannot reach 20 N·m (the torque line misses the hexagon):
+    torque first picks the hexagon vertex — one active vector for the whole period — of the
+    largest end torque, as the test finds by trying the six on its own plant (scipy ``expm``);
+    from the next period on the exact end-state equations ``T(t_{k+1}) = T*``, ``|ψ_s(t_{k+1})| = ψ*``
+    hold at every period end (measured 1.5e-13 / 1.2e-12 relative)."""
+    from test_mptc import STATES, Plant
+
+    sc, res, k0 = _step_run("deadbeat")
+    ts, vdc, p = sc.control.ts, sc.inverter.vdc, sc.plant_machine()
+    a = k0 + 1  # delay 1: the first period that applies a plan made for T* = 20 N·m
+    seg = res.segments
+    inside = seg[np.floor(seg["t"] / ts + 1e-9).astype(int) == a]
+    assert len(set(inside["state"].tolist())) == 1  # one vector: a vertex of the hexagon
+    ps, pr = res.state_at([a * ts])
+    plant = Plant(p, p.pp * 1300 * 2 * math.pi / 60, ts, vdc)
+    ends = {v: plant.torque(plant.step(np.array([ps[0], pr[0]]), v)) for v in range(1, 7)}
+    best = max(ends, key=ends.get)
+    s = int(inside["state"][0])
+    assert ((s >> 2) & 1, (s >> 1) & 1, s & 1) == STATES[best]
+    t_end = res.torque_at([(a + 1) * ts])[0]
+    assert t_end == pytest.approx(ends[best], rel=1e-13) and t_end < 19.0  # measured 2e-14; short of T*
+    t = (a + 2 + np.arange(40)) * ts
+    ps, _ = res.state_at(t)
+    assert np.max(np.abs(res.torque_at(t) - 20.0)) <= 1e-12 * 20.0
+    assert np.max(np.abs(np.abs(ps) - sc.flux_ref)) <= 5e-12 * sc.flux_ref
+
+
+def test_after_a_torque_step_svm_follows_its_pi_law_and_misses_what_deadbeat_hits():
+    """DTC-SVM, from the plant alone: each period's applied volt-seconds ``V_k`` give the flux
+    target ``ψ*_k = V_k + ψ_s0 − R̂s i_s0 Ts`` (state at the start of the applied period), which lies
+    on the circle ψ* and turns the flux by ``Δθ_k``; ``Δθ_k`` follows the PI law
+    ``Δθ_k = K_p e_k + I_k``, ``I_k = I_{k−1} + K_p (Ts/T_i) e_k`` (held after a saturated period),
+    ``e_k = T* − T(t_{k+1})``, with the gains of the README's formula — run by the test from one
+    measured integrator value. Where that law asks for more than the hexagon, the applied
+    volt-seconds keep its angle on the hexagon's boundary. The step's saturated period ends
+    lower than deadbeat's (a point of an edge, not the best vertex), and after it the PI, unlike
+    deadbeat, does not land on T* (measured 20.0033 N·m, then 19.9988)."""
+    sc, res, k0 = _step_run("svm")
+    ts, vdc, p, psi_ref = sc.control.ts, sc.inverter.vdc, sc.plant_machine(), sc.flux_ref
+    sigma = 1 - p.Lm**2 / (p.Ls * p.Lr)
+    kp = 1 / (1.5 * p.pp * p.Lm / (sigma * p.Ls * p.Lr) * (p.Lm / p.Ls) * psi_ref**2)
+    gain_i = kp * ts / (sigma * p.Lr / p.Rr)
+    integ, sat_prev, saturated = None, False, []
+    for k in range(k0 - 8, k0 + 12):  # decision k applies in period k + 1
+        t1 = (k + 1) * ts
+        ps0 = res.state_at([t1])[0][0]
+        i0 = res.current_at([t1])[0]
+        e = (20.0 if k >= k0 else 10.0) - res.torque_at([t1])[0]
+        v = _applied_volt_seconds(res, k + 1, ts, vdc)
+        if integ is None:  # the one measured value: the integrator before the step
+            integ = cmath.phase((v + ps0 - p.Rs * i0 * ts) / ps0) - kp * e
+        elif not sat_prev:
+            integ += gain_i * e
+        dtheta = kp * e + integ
+        v_law = psi_ref * ps0 / abs(ps0) * cmath.exp(1j * dtheta) - ps0 + p.Rs * i0 * ts
+        sat = abs(v_law) > _hexagon(cmath.phase(v_law), vdc, ts)
+        # measured: angles 2.3e-13 rad, |ψ*_k| 8e-15 relative, Δθ 7.5e-15 rad, hexagon 3e-16
+        if sat:  # clamped: the law's angle, on the hexagon
+            assert abs(cmath.phase(v / v_law)) <= 1e-12
+            assert abs(v) == pytest.approx(_hexagon(cmath.phase(v), vdc, ts), rel=1e-14)
+        else:
+            target = v + ps0 - p.Rs * i0 * ts
+            assert abs(target) == pytest.approx(psi_ref, rel=5e-14)
+            assert cmath.phase(target / ps0) == pytest.approx(dtheta, abs=5e-14)
+        saturated.append(sat)
+        sat_prev = sat
+    assert saturated.index(True) == 8 and sum(saturated) == 1  # the step's first applied period only
+    _, db, _ = _step_run("deadbeat")
+    a = k0 + 1
+    t_svm, t_db = res.torque_at([(a + 1) * ts])[0], db.torque_at([(a + 1) * ts])[0]
+    assert t_svm < t_db - 0.1  # measured 15.73 against 16.87 N·m
+    after = (a + 2 + np.arange(5)) * ts
+    assert np.max(np.abs(res.torque_at(after) - 20.0)) > 1e3 * np.max(np.abs(db.torque_at(after) - 20.0))
