@@ -41,9 +41,18 @@ def _start(args: list, ready) -> subprocess.Popen:
     return proc
 
 
-def _signal_at(proc: subprocess.Popen, delay: float, signum: int) -> tuple[int, list[str]]:
-    time.sleep(delay)
-    if proc.poll() is None:
+def _signal_at(proc: subprocess.Popen, delay: float, signum: int, when=None) -> tuple[int, list[str]]:
+    """Send ``signum`` after ``delay`` seconds (or, with ``when``, as soon as ``when()`` holds) if the
+    command still runs; its exit code and stderr lines. ``proc.sent`` says whether it was sent."""
+    deadline = time.time() + 60
+    if when is None:
+        time.sleep(delay)
+    else:
+        while not when() and proc.poll() is None:
+            assert time.time() < deadline, "the awaited moment never came"
+            time.sleep(0.002)
+    proc.sent = proc.poll() is None
+    if proc.sent:
         proc.send_signal(signum)
     _, err = proc.communicate(timeout=120)
     return proc.returncode, [ln for ln in err.splitlines() if ln.strip()]
@@ -67,16 +76,36 @@ def _check_interrupted(code: int, err: list[str], signum: int, written: bool) ->
         assert err[0] == "interrupted: nothing written", err
 
 
-@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM, signal.SIGINT, signal.SIGTERM])
-def test_run_interrupted_anywhere_leaves_the_previous_result_or_the_new_one(tmp_path, signum):
+def _new_result_in_place(d: Path):
+    def ready() -> bool:
+        try:
+            return tomllib.loads((d / "scenario.toml").read_text())["operation"]["speed_rpm"] == 700.0
+        except (OSError, tomllib.TOMLDecodeError, KeyError):
+            return False  # not there yet, or being swapped
+    return ready
+
+
+#: When the signal is sent: ``computing`` — as soon as the staging directory exists (the run then
+#: computes for ~0.5 s: the signal certainly lands mid-run), ``random`` — a seeded instant from
+#: then to after the end, ``written`` — as soon as the new result is in place (the command may
+#: already have ended: then no signal is sent).
+@pytest.mark.parametrize("signum, when", [(signal.SIGINT, "computing"), (signal.SIGTERM, "computing"),
+                                          (signal.SIGINT, "random"), (signal.SIGTERM, "random"),
+                                          (signal.SIGTERM, "written")])
+def test_run_interrupted_anywhere_leaves_the_previous_result_or_the_new_one(tmp_path, signum, when):
     d = tmp_path / "D"
     code, _, err = invoke("run", *SHORT, "--out", d)
     assert code == 0, err
     previous = tree(d)
     proc = _start(["run", *NEW_RUN, "--out", d], _staged(tmp_path, ".D."))
-    code, err = _signal_at(proc, RNG.uniform(0.0, 1.6), signum)
+    code, err = _signal_at(proc, RNG.uniform(0.0, 1.6) if when == "random" else 0.0, signum,
+                           {"computing": None, "random": None, "written": _new_result_in_place(d)}[when])
     assert leftovers(tmp_path) == []
     now = tree(d)
+    if when == "computing":  # mid-run: the previous result, and the line that says so
+        assert proc.sent and now == previous
+    if when == "written":
+        assert now != previous
     if now == previous:
         _check_interrupted(code, err, signum, written=False)
         return

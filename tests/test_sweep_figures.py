@@ -8,6 +8,7 @@ import json
 import shlex
 from collections import Counter
 
+import matplotlib
 import numpy as np
 import pytest
 
@@ -48,13 +49,16 @@ def _panel_slice(title: str) -> dict:
     return dict(part.split(" = ") for part in title.split(", ")) if title not in ("", "all points") else {}
 
 
-def _drawn_points(fig, gid: str = "points") -> list:
-    """Every (panel title, x, y) a figure plots as markers (from the artists' data)."""
+def _drawn_points(fig, gid: str = "points", colours: bool = False) -> list:
+    """Every (panel title, x, y) a figure plots as markers (from the artists' data); with
+    ``colours``, each one's face colour too (RGBA rounded to 1e-6)."""
     out = []
     for ax in fig.axes:
         for coll in ax.collections:
             if coll.get_gid() == gid:
-                out += [(ax.get_title(), float(x), float(y)) for x, y in coll.get_offsets()]
+                faces = np.broadcast_to(coll.get_facecolors(), (len(coll.get_offsets()), 4))
+                out += [(ax.get_title(), float(x), float(y)) + ((tuple(np.round(c, 6)),) if colours else ())
+                        for (x, y), c in zip(coll.get_offsets(), faces)]
     return out
 
 
@@ -66,14 +70,18 @@ def test_every_point_of_a_four_axis_sweep_is_in_the_small_multiples_and_the_heat
         "operation.speed_rpm", "control.torque_band", ("control.kind", "machine.preset"), ())
     multiples, maps = SmallMultiples(table, layout), Heatmaps.of(table, layout)  # as the report: one per metric
     assert maps is not None, "speed × band spans a grid in every panel"
+    bands = FOUR_AXES["control.torque_band"]
+    viridis = matplotlib.colormaps["viridis"]  # the colour of a band value, on the axis's range
     for metric in METRICS:
         fig = multiples.draw(metric)
-        drawn = _drawn_points(fig.fig)
+        drawn = _drawn_points(fig.fig, colours=True)
         expected = []
         for r in rows:
             title = f"kind = {r['control.kind']}, preset = {r['machine.preset']}"
-            expected.append((title, r["operation.speed_rpm"], r[metric]))
-        assert Counter(drawn) == Counter(expected)  # each point once, in the panel of its slice
+            rgba = viridis((r["control.torque_band"] - min(bands)) / (max(bands) - min(bands)))
+            expected.append((title, r["operation.speed_rpm"], r[metric], tuple(np.round(rgba, 6))))
+        assert Counter(drawn) == Counter(expected)  # each point once, in the panel of its slice, in its colour
+        expected = [e[:3] for e in expected]
         titles = {ax.get_title() for ax in fig.fig.axes if ax.get_title()}
         assert titles == {t for t, _, _ in expected}
         heat = maps.draw(metric)
