@@ -5,6 +5,7 @@ from __future__ import annotations
 import cmath
 import functools
 import math
+import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -13,6 +14,7 @@ import pytest
 import dtclab
 from dtclab.control import BuiltinController, control_params
 from dtclab.engine.simulation import initial_state
+from dtclab.input.scenario import parse_override
 
 FAMILY = ("svm", "deadbeat", "mptc")
 BASE = {"operation.duration": 0.2, "operation.settle": 0.1, "output.dt": 0.0}  # 5.5 kW, 1300 rpm, 10 N·m
@@ -152,20 +154,53 @@ def test_new_keys_are_validated_with_one_line_errors(key, value):
     assert text.startswith(key) and "\n" not in text
 
 
-def test_default_torque_pi_follows_the_stated_formula():
-    sc = dtclab.load_scenario(None, {"control.kind": "svm"}).resolved()
+def _pi_formula(sc) -> tuple[float, float]:
+    """The README's default DTC-SVM gains, from the controller's machine: (1/K_δ, σLr/Rr)."""
     p = sc.controller_machine()
-    cp = control_params(sc)
     sigma = 1 - p.Lm**2 / (p.Ls * p.Lr)
-    k_delta = 1.5 * p.pp * p.Lm / (sigma * p.Ls * p.Lr) * (p.Lm / p.Ls) * sc.flux_ref**2
-    assert cp.torque_kp == pytest.approx(1 / k_delta, rel=1e-12)
-    assert cp.torque_ti == pytest.approx(sigma * p.Lr / p.Rr, rel=1e-12)
+    return 1 / (1.5 * p.pp * p.Lm / (sigma * p.Ls * p.Lr) * (p.Lm / p.Ls) * sc.flux_ref**2), sigma * p.Lr / p.Rr
+
+
+def test_default_torque_pi_follows_the_stated_formula():
+    sc = dtclab.load_scenario(None, {"control.kind": "svm"})
+    cp = control_params(sc)
+    kp, ti = _pi_formula(sc)
+    assert cp.torque_kp == pytest.approx(kp, rel=1e-12) and cp.torque_ti == pytest.approx(ti, rel=1e-12)
+    assert (sc.resolved().control.torque_kp, sc.resolved().control.torque_ti) == (cp.torque_kp, cp.torque_ti)
     # a torque step: the PI brings the torque to the new reference within 2 ms (≈ 15 periods)
     res = dtclab.simulate(dtclab.load_scenario(None, dict(BASE, **{"control.kind": "svm",
                                                                    "operation.torque_steps": [[0.15, 20.0]]})))
     t = 0.15 + np.arange(15, 40) * 133e-6
     assert np.max(np.abs(res.torque_at(t) - 20.0)) < 2.0
     assert not math.isnan(res.metrics["ripple_factor"])
+
+
+def test_scenario_toml_records_the_automatic_pi_gains_and_reruns_bit_for_bit(tmp_path):
+    """``scenario.toml`` fills in every default, DTC-SVM's gains too: running it again gives the
+    same run to the bit; ``--set control.torque_kp=none`` (and ``torque_ti``) gives the automatic
+    gains back — here for another flux reference."""
+    from _cli import SHORT, invoke
+
+    code, _, err = invoke("run", *SHORT, "--set", "control.kind=svm", "--out", tmp_path / "a")
+    assert code == 0, err
+    doc = tomllib.loads((tmp_path / "a" / "scenario.toml").read_text())["control"]
+    kp, ti = _pi_formula(dtclab.load_scenario(None, {"control.kind": "svm"}))
+    assert doc["torque_kp"] == pytest.approx(kp, rel=1e-12) and doc["torque_ti"] == pytest.approx(ti, rel=1e-12)
+    code, _, err = invoke("run", tmp_path / "a" / "scenario.toml", "--out", tmp_path / "b")
+    assert code == 0 and err == [], err
+    a, b = np.load(tmp_path / "a" / "waveforms.npz"), np.load(tmp_path / "b" / "waveforms.npz")
+    assert sorted(a.files) == sorted(b.files) and all(np.array_equal(a[f], b[f]) for f in a.files)
+    assert (tmp_path / "a" / "metrics.json").read_text() == (tmp_path / "b" / "metrics.json").read_text()
+    assert (tmp_path / "a" / "scenario.toml").read_text() == (tmp_path / "b" / "scenario.toml").read_text()
+    code, _, err = invoke("run", tmp_path / "a" / "scenario.toml", "--set", "control.flux_ref=0.5", "--set",
+                          "control.torque_kp=none", "--set", "control.torque_ti=none", "--out", tmp_path / "c")
+    assert code == 0, err
+    doc = tomllib.loads((tmp_path / "c" / "scenario.toml").read_text())["control"]
+    kp5, ti5 = _pi_formula(dtclab.load_scenario(None, {"control.kind": "svm", "control.flux_ref": 0.5}))
+    assert doc["torque_kp"] == pytest.approx(kp5, rel=1e-12) and doc["torque_ti"] == pytest.approx(ti5, rel=1e-12)
+    assert kp5 == pytest.approx(kp * (0.65 / 0.5) ** 2, rel=1e-12)  # K_δ ∝ ψ*²
+    with pytest.raises(dtclab.DtclabInputError, match="control.horizon"):  # "none" only where the default is None
+        dtclab.load_scenario(None, dict([parse_override("control.horizon=none")]))
 
 
 #: ``(|T̄ − T*| [N·m], |ψ̄ − ψ*| [Wb])`` after a start from zero flux (window 0.1–0.2 s), delay 0
@@ -252,9 +287,8 @@ def test_after_a_torque_step_svm_follows_its_pi_law_and_misses_what_deadbeat_hit
     deadbeat, does not land on T* (measured 20.0033 N·m, then 19.9988)."""
     sc, res, k0 = _step_run("svm")
     ts, vdc, p, psi_ref = sc.control.ts, sc.inverter.vdc, sc.plant_machine(), sc.flux_ref
-    sigma = 1 - p.Lm**2 / (p.Ls * p.Lr)
-    kp = 1 / (1.5 * p.pp * p.Lm / (sigma * p.Ls * p.Lr) * (p.Lm / p.Ls) * psi_ref**2)
-    gain_i = kp * ts / (sigma * p.Lr / p.Rr)
+    kp, ti = _pi_formula(sc)
+    gain_i = kp * ts / ti
     integ, sat_prev, saturated = None, False, []
     for k in range(k0 - 8, k0 + 12):  # decision k applies in period k + 1
         t1 = (k + 1) * ts

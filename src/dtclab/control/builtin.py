@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..common.records import CONTROLLER_STATE_DTYPE, LOG_DTYPE, PLAN_DTYPE, SAMPLES_DTYPE
+from ..model.machine import default_torque_pi
 from .dispatch import controller_step_at
 from .params import (
     COMPARATOR_CODES,
@@ -20,7 +21,6 @@ from .params import (
     ControlParams,
 )
 from .protocol import Measurement
-from .svm import default_torque_pi
 from .tables import STRATEGIES
 
 
@@ -28,7 +28,7 @@ def control_params(scenario, psi_hat0: complex = 0j) -> ControlParams:
     """Compile a scenario's ``[control]`` section (and the controller's machine model).
 
     The DTC-SVM torque-PI gains not given (``control.torque_kp``, ``control.torque_ti``) come from
-    the controller's machine model (:func:`~dtclab.control.svm.default_torque_pi`).
+    the controller's machine model (:func:`~dtclab.model.machine.default_torque_pi`).
     """
     c = scenario.control
     machine = scenario.controller_machine()

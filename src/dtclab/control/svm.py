@@ -29,28 +29,12 @@ import numpy as np
 
 from ..model.inverter import sector as sector_of
 from ..model.inverter import vector_voltage
-from ..model.machine import MachineParams
+from ..model.machine import default_torque_pi  # noqa: F401 - DTC-SVM's default gains, defined with the machine
 from .estimators import torque_estimate
 from .hysteresis import log_decision
 from .modulation import svm_times
 from .plan import write_symmetric
 from .prediction import centred_end, centred_matrices, issue_forced, state_at_apply
-
-
-def default_torque_pi(machine: MachineParams, flux_ref: float) -> tuple[float, float]:
-    """Default torque-PI gains ``(K_p [rad/(N·m)], T_i [s])`` of DTC-SVM, from the machine.
-
-    Turning the stator flux by ``Δθ`` against a rotor flux that cannot follow within a period
-    changes the torque by ``K_δ Δθ``, ``K_δ = ∂T/∂θ = k_T Re(ψ_s conj ψ_r) ≈ k_T (Lm/Ls) ψ*²``
-    (at no load ``ψ_r = (Lm/Ls) ψ_s``); then the rotor flux follows with the transient rotor
-    time constant ``σ Lr/Rr``. ``K_p = 1/K_δ`` removes a torque error within one period (the
-    fastest the period allows, as deadbeat DTC), and ``T_i = σ Lr/Rr`` puts the PI zero on that
-    pole. With ``delay = 1`` this gain needs the delay compensation: uncompensated, the loop
-    ``z² − z + K_p K_δ = 0`` has its poles on the unit circle (``K_p = 1/(2 K_δ)`` would damp
-    them, at half the bandwidth).
-    """
-    k_delta = machine.torque_constant * (machine.Lm / machine.Ls) * flux_ref**2
-    return 1.0 / k_delta, machine.sigma * machine.Lr / machine.Rr
 
 
 @numba.njit(cache=True, inline="always")

@@ -26,7 +26,7 @@ from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, ValidationError,
 
 from ..common.errors import DtclabInputError
 from ..common.records import MAX_HORIZON
-from ..model.machine import MachineParams, machine_preset, preset_names, rpm_to_rad_s
+from ..model.machine import MachineParams, default_torque_pi, machine_preset, preset_names, rpm_to_rad_s
 from ..model.steady import steady_state
 
 _CONFIG = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False, validate_default=True, frozen=True)
@@ -199,12 +199,19 @@ class Scenario(BaseModel):
                           lambda: self.nominal_machine().scaled(**self.control.model_scale.model_dump()))
 
     def resolved(self) -> "Scenario":
-        """This scenario with every derived default (flux reference, sample times, output start) filled in."""
-        if (self.control.flux_ref is not None and self.control.sample_times is not None
-                and self.output.start is not None):
+        """This scenario with every derived default (flux reference, sample times, output start,
+        and for DTC-SVM the torque-PI gains of the controller's model) filled in."""
+        c = self.control
+        gains = c.kind == "svm" and (c.torque_kp is None or c.torque_ti is None)
+        if c.flux_ref is not None and c.sample_times is not None and self.output.start is not None and not gains:
             return self
         # the derived values are valid by construction: no second validation needed
-        control = self.control.model_copy(update={"flux_ref": self.flux_ref, "sample_times": list(self.sample_times)})
+        update = {"flux_ref": self.flux_ref, "sample_times": list(self.sample_times)}
+        if gains:
+            kp, ti = default_torque_pi(self.controller_machine(), self.flux_ref)
+            update.update(torque_kp=kp if c.torque_kp is None else c.torque_kp,
+                          torque_ti=ti if c.torque_ti is None else c.torque_ti)
+        control = c.model_copy(update=update)
         output = self.output.model_copy(update={"start": self.output_start})
         return self.model_copy(update={"control": control, "output": output})
 
@@ -465,7 +472,9 @@ def expand_dotted(doc: dict, where: str = "") -> dict:
 
 
 def parse_override(item: str) -> tuple[str, Any]:
-    """Parse one ``--set key=value``: the value is read as a TOML value, else kept as a string."""
+    """Parse one ``--set key=value``: the value is read as a TOML value, else kept as a string;
+    ``none`` for a key whose default is derived (``control.torque_kp=none``) is None: the
+    automatic value again (as leaving the key out)."""
     if "=" not in item:
         raise DtclabInputError("--set", f"expected key=value, got {item!r}")
     key, raw = item.split("=", 1)
@@ -475,7 +484,22 @@ def parse_override(item: str) -> tuple[str, Any]:
         value = tomllib.loads(f"v = {raw}")["v"]
     except tomllib.TOMLDecodeError:
         value = raw
+        if raw == "none" and _default_is_none(key):  # back to the automatic value (TOML has no null)
+            value = None
     return key, value
+
+
+def _default_is_none(key: str) -> bool:
+    """Whether a dotted key names a field whose default is None, i.e. derived when not given
+    (``control.torque_kp``, ``control.flux_ref``, ``machine.Rs``)."""
+    model: Any = Scenario
+    info = None
+    for part in key.split("."):
+        if not isinstance(model, type) or not issubclass(model, BaseModel) or part not in model.model_fields:
+            return False
+        info = model.model_fields[part]
+        model = info.annotation
+    return info is not None and info.default is None
 
 
 def dotted_get(doc: dict, key: str) -> Any:

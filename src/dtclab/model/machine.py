@@ -213,6 +213,24 @@ def resolve_machine(machine: "str | MachineParams") -> MachineParams:
     raise DtclabInputError("machine", f"must be a preset name or MachineParams, got {type(machine).__name__}")
 
 
+def default_torque_pi(machine: "MachineParams", flux_ref: float) -> tuple[float, float]:
+    """Default torque-PI gains ``(K_p [rad/(N·m)], T_i [s])`` of DTC-SVM (:mod:`dtclab.control.svm`),
+    from the machine — here, with the machine, so that a scenario can state them
+    (``Scenario.resolved()``) without the input layer importing the controllers.
+
+    Turning the stator flux by ``Δθ`` against a rotor flux that cannot follow within a period
+    changes the torque by ``K_δ Δθ``, ``K_δ = ∂T/∂θ = k_T Re(ψ_s conj ψ_r) ≈ k_T (Lm/Ls) ψ*²``
+    (at no load ``ψ_r = (Lm/Ls) ψ_s``); then the rotor flux follows with the transient rotor
+    time constant ``σ Lr/Rr``. ``K_p = 1/K_δ`` removes a torque error within one period (the
+    fastest the period allows, as deadbeat DTC), and ``T_i = σ Lr/Rr`` puts the PI zero on that
+    pole. With ``delay = 1`` this gain needs the delay compensation: uncompensated, the loop
+    ``z² − z + K_p K_δ = 0`` has its poles on the unit circle (``K_p = 1/(2 K_δ)`` would damp
+    them, at half the bandwidth).
+    """
+    k_delta = machine.torque_constant * (machine.Lm / machine.Ls) * flux_ref**2
+    return 1.0 / k_delta, machine.sigma * machine.Lr / machine.Rr
+
+
 def rpm_to_rad_s(rpm: float) -> float:
     """Mechanical speed conversion: [rpm] -> [rad/s]."""
     return rpm * 2.0 * math.pi / 60.0
