@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib.util
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -82,8 +83,68 @@ def test_invalid_compiled_plans_stop_the_run_with_one_line():
     sc = dtclab.load_scenario(None, SHORT)
     with pytest.raises(dtclab.DtclabInputError) as err:
         dtclab.simulate(sc, controller=dtclab.CompiledController(step=_bad_step, plan_segments=1))
-    assert str(err.value).startswith("controller.plan") and "period 11" in str(err.value)
-    assert "\n" not in str(err.value)
+    text = str(err.value)
+    assert text.startswith("controller.plan") and "period 11 (computed in period 10)" in text
+    assert text.endswith(f"its durations do not sum to control.ts; the plan was [(1, {0.5 * 133e-6!r})]")
+    assert "\n" not in text
+
+
+@numba.njit(cache=True)
+def _raises_in_period_5(cp, cs, k, torque_ref, smp, vdc, omega_m, plan_prev, plan_cur, plan_out, log_row):
+    if k == 5:
+        raise ValueError("my controller failed")
+    plan_out.vec[0] = 0
+    plan_out.dur[0] = cp.ts
+    plan_out.n = 1
+
+
+@numba.njit(cache=True)
+def _two_segments(cp, cs, k, torque_ref, smp, vdc, omega_m, plan_prev, plan_cur, plan_out, log_row):
+    plan_out.vec[0] = 1
+    plan_out.dur[0] = 0.5 * cp.ts
+    plan_out.vec[1] = 0
+    plan_out.dur[1] = 0.5 * cp.ts
+    plan_out.n = 2
+
+
+@pytest.mark.filterwarnings("ignore::pytest.PytestUnraisableExceptionWarning")
+def test_a_compiled_step_that_raises_or_writes_too_much_is_named_with_its_plan():
+    """numba prints an exception raised in a compiled step (and cannot stop the loop); the step
+    then wrote no plan, and the run stops saying so, pointing at the report."""
+    sc = dtclab.load_scenario(None, SHORT)
+    with pytest.raises(dtclab.DtclabInputError) as err:
+        dtclab.simulate(sc, controller=dtclab.CompiledController(step=_raises_in_period_5, plan_segments=1))
+    assert str(err.value) == ("controller.plan: invalid plan for period 6 (computed in period 5): the step wrote no "
+                              "plan (plan_out.n = 0; if the step raised, see above)")
+    with pytest.raises(dtclab.DtclabInputError) as err:
+        dtclab.simulate(sc, controller=dtclab.CompiledController(step=_two_segments, plan_segments=1))
+    half = 0.5 * 133e-6
+    assert str(err.value).endswith("its segment count is outside 1…controller.plan_segments (plan_out.n = 2); the "
+                                   f"plan was [(1, {half!r}), (0, {half!r})]")
+
+
+@numba.njit(cache=True)
+def _zero_vector(cp, cs, k, torque_ref, smp, vdc, omega_m, plan_prev, plan_cur, plan_out, log_row):
+    plan_out.vec[0] = 0
+    plan_out.dur[0] = cp.ts
+    plan_out.n = 1
+
+
+def _params_raise(scenario, psi_hat0):
+    return 1 / 0
+
+
+@pytest.mark.parametrize("params, message", [
+    (_params_raise, "controller.params: raised ZeroDivisionError: division by zero"),
+    (lambda scenario, psi_hat0: {"ts": 1.0}, "controller.params: returned a dict, which numba cannot pass to a "
+                                             "compiled function: return a NamedTuple of numbers (as dtclab's "
+                                             "ControlParams)"),
+])
+def test_a_params_function_that_fails_gets_one_line(params, message):
+    ctrl = dtclab.CompiledController(step=_zero_vector, params=params, plan_segments=1)
+    with pytest.raises(dtclab.DtclabInputError) as err:
+        dtclab.simulate(dtclab.load_scenario(None, SHORT), controller=ctrl)
+    assert str(err.value) == message
 
 
 @numba.njit
@@ -115,3 +176,17 @@ def test_compiled_loop_is_loaded_from_the_cache_in_a_new_process():
     runs = [subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
             for _ in range(2)]
     assert runs[1] == ["1", "0"], runs
+
+
+def test_the_readme_compiled_controller_snippet_runs_as_written(tmp_path):
+    """The README's compiled-controller code block, extracted and run as a script of its own:
+    it runs, and prints the numbers its last comment states."""
+    text = (EXAMPLES.parent / "README.md").read_text(encoding="utf-8")
+    blocks = re.findall(r"```python\n(.*?)```", text, flags=re.S)
+    (code,) = [b for b in blocks if "dtclab.CompiledController(step=step" in b]
+    script = tmp_path / "readme_snippet.py"
+    script.write_text(code, encoding="utf-8")
+    run = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, cwd=tmp_path, timeout=600)
+    assert run.returncode == 0, run.stderr
+    torque, ripple = map(float, run.stdout.split())
+    assert f"# DTC without bands: {torque:.1f} N·m, {100 * ripple:.0f} %" in code

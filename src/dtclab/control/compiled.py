@@ -24,7 +24,18 @@ controller takes (:func:`~dtclab.control.dispatch.controller_step`)::
 
 The samples are taken at ``control.sample_times`` and the plan applies after ``control.delay``,
 as for the built-ins. Every plan is checked in the loop (segment count, vector indices,
-durations): an invalid one stops the run with a one-line :class:`~dtclab.common.errors.DtclabInputError`.
+durations): an invalid one stops the run with a one-line :class:`~dtclab.common.errors.DtclabInputError`
+that shows the plan (:func:`plan_fault_message`).
+
+**What numba does not catch for you.** An exception raised inside the compiled step cannot
+stop the compiled loop: numba prints it (``Exception ignored in: …`` and its traceback) and the
+step returns; a step that raised before writing ``plan_out.n`` leaves no plan, and the run stops
+there with "wrote no plan (if the step raised, see above)". numba does not check array indices
+either: a write beyond a record's array (``plan_out.vec[8]``, a state array of yours) corrupts
+memory silently. While developing, run with ``NUMBA_BOUNDSCHECK=1`` in the environment and the
+step compiled afresh (``@numba.njit`` without ``cache=True``, or its cache cleared: numba's cache
+does not depend on the flag): an index out of bounds then raises ``IndexError`` (printed, as
+above, and the run stops at the plan it did not write).
 
 **How the engine calls it** — a numba first-class function (``types.FunctionType``): the loop
 (:func:`dtclab.engine.loop.run_user`) is compiled and cached once per *signature* (the types of
@@ -50,6 +61,24 @@ from numba.core.registry import CPUDispatcher
 from ..common.errors import DtclabInputError
 from ..common.records import CONTROLLER_STATE_DTYPE, MAX_PLAN_SEGMENTS
 from .builtin import control_params
+from .protocol import shown
+
+#: What a compiled user controller's plan fault code means (:func:`dtclab.engine.loop.run_user`).
+PLAN_FAULTS = {1: "its segment count is outside 1…controller.plan_segments",
+               2: "a vector index is outside 0…6", 3: "a duration is negative, not finite or longer than control.ts",
+               4: "its durations do not sum to control.ts"}
+
+
+def plan_fault_message(plan, k: int, delay: int, fault: int) -> str:
+    """The one-line message for the invalid plan record ``plan`` computed in period ``k`` (fault
+    code of :data:`PLAN_FAULTS`), showing the plan as the plain-Python protocol does."""
+    where = f"invalid plan for period {k + delay} (computed in period {k})"
+    n = int(plan["n"])
+    if n == 0:
+        return f"{where}: the step wrote no plan (plan_out.n = 0; if the step raised, see above)"
+    items = [(int(plan["vec"][j]), float(plan["dur"][j])) for j in range(min(max(n, 0), MAX_PLAN_SEGMENTS))]
+    what = PLAN_FAULTS[fault] + (f" (plan_out.n = {n})" if fault == 1 else "")
+    return f"{where}: {what}; the plan was {shown(items)}"
 
 
 def _wrapper_address(dispatcher, sig) -> int:
@@ -119,6 +148,28 @@ class CompiledController:
                 or not 1 <= self.plan_segments <= MAX_PLAN_SEGMENTS:
             raise DtclabInputError("controller.plan_segments",
                                    f"must be an integer 1…{MAX_PLAN_SEGMENTS}, got {self.plan_segments!r}")
+
+    def parameters(self, scenario, psi_hat0: complex):
+        """``cp`` of a run: ``params(scenario, psi_hat0)``, checked to be a value numba can pass.
+
+        Raises
+        ------
+        DtclabInputError
+            Key ``controller.params``: the function raised, or returned what numba cannot type.
+        """
+        try:
+            cp = self.params(scenario, psi_hat0)
+        except DtclabInputError:
+            raise
+        except Exception as exc:  # noqa: BLE001 - whatever the user's function raises, one line
+            raise DtclabInputError("controller.params", f"raised {type(exc).__name__}: {_first_line(exc)}") from None
+        try:
+            numba.typeof(cp)
+        except Exception:  # noqa: BLE001 - numba's ValueError / TypingError for an untyped value
+            raise DtclabInputError("controller.params", f"returned a {type(cp).__name__}, which numba cannot pass to "
+                                   "a compiled function: return a NamedTuple of numbers (as dtclab's ControlParams)"
+                                   ) from None
+        return cp
 
     def bind(self, cp, cstate: np.ndarray, samples: np.ndarray, plans: np.ndarray, log: np.ndarray) -> StepFunction:
         """The step as a first-class function of the signature these arguments give it (compiled,

@@ -83,7 +83,7 @@ class Controller(Protocol):
 
 # -- checking what a plain-Python controller gives ----------------------------------------------
 
-def _shown(value: object) -> str:
+def shown(value: object) -> str:
     """A short repr of what the controller gave (a plan of a million items stays one line)."""
     short = reprlib.Repr()
     short.maxlist = short.maxtuple = 8
@@ -103,23 +103,23 @@ def check_controller(controller: object, delay: int, sample_times: tuple) -> Non
     """
     if not callable(getattr(controller, "plan", None)):
         raise DtclabInputError("controller", "must be an object with sample_times, delay and plan(measurement) "
-                               f"(see dtclab.Controller); got {_shown(controller)} ({type(controller).__name__})")
+                               f"(see dtclab.Controller); got {shown(controller)} ({type(controller).__name__})")
     if not hasattr(controller, "sample_times"):
         raise DtclabInputError("controller.sample_times", "is missing: a controller states its sample instants "
                                f"after t_k [s], e.g. sample_times = {tuple(sample_times)}")
     own = getattr(controller, "delay", delay)
     if isinstance(own, bool) or not isinstance(own, numbers.Integral) or own not in (0, 1):
-        raise DtclabInputError("controller.delay", f"must be the integer 0 or 1 (periods); got {_shown(own)}")
+        raise DtclabInputError("controller.delay", f"must be the integer 0 or 1 (periods); got {shown(own)}")
     given = controller.sample_times
     if isinstance(given, (str, bytes)) or not isinstance(given, (Sequence, np.ndarray)) or not all(
             isinstance(t, numbers.Real) and not isinstance(t, bool) and math.isfinite(t) for t in given):
-        raise DtclabInputError("controller.sample_times", f"must be a sequence of finite instants [s]; got {_shown(given)}")
+        raise DtclabInputError("controller.sample_times", f"must be a sequence of finite instants [s]; got {shown(given)}")
     if int(own) != delay or tuple(float(t) for t in given) != tuple(sample_times):
         raise DtclabInputError("controller", "its delay and sample_times must match the scenario's control.delay "
                                f"= {delay} and control.sample_times = {list(sample_times)}; got delay = {own}, "
-                               f"sample_times = {_shown(given)}")
+                               f"sample_times = {shown(given)}")
     if hasattr(controller, "reset") and not callable(controller.reset):
-        raise DtclabInputError("controller.reset", f"must be a method reset(ts, n_periods); got {_shown(controller.reset)}")
+        raise DtclabInputError("controller.reset", f"must be a method reset(ts, n_periods); got {shown(controller.reset)}")
 
 
 def check_plan(plan: object, k: int, ts: float) -> list[tuple[int, float]]:
@@ -135,7 +135,7 @@ def check_plan(plan: object, k: int, ts: float) -> list[tuple[int, float]]:
     """
 
     def bad(what: str) -> DtclabInputError:
-        return DtclabInputError("controller.plan", f"period {k}: {what}; the plan was {_shown(plan)}")
+        return DtclabInputError("controller.plan", f"period {k}: {what}; the plan was {shown(plan)}")
 
     if isinstance(plan, (str, bytes, dict)) or not isinstance(plan, (Sequence, np.ndarray)):
         raise bad(f"must be a sequence of (vector 0…6, duration s) pairs, got a {type(plan).__name__}")
@@ -145,7 +145,7 @@ def check_plan(plan: object, k: int, ts: float) -> list[tuple[int, float]]:
     total = 0.0
     for j, pair in enumerate(plan):
         if isinstance(pair, (str, bytes)) or not isinstance(pair, (Sequence, np.ndarray)) or len(pair) != 2:
-            raise bad(f"segment {j} must be a (vector, duration) pair, got {_shown(pair)}")
+            raise bad(f"segment {j} must be a (vector, duration) pair, got {shown(pair)}")
         v, d = pair[0], pair[1]
         if isinstance(v, (bool, np.bool_)) or not isinstance(v, numbers.Integral) or not 0 <= v <= 6:
             raise bad(f"segment {j}: the vector must be an integer 0…6 (0 = zero vector), got {v!r}")

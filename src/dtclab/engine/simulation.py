@@ -14,7 +14,7 @@ from typing import Any, Callable, Optional
 import numpy as np
 
 from ..control.builtin import control_params, new_plans, new_samples
-from ..control.compiled import CompiledController
+from ..control.compiled import CompiledController, plan_fault_message
 from ..control.params import PLAN_SEGMENTS
 from ..control.protocol import Controller, Measurement, check_controller, check_plan
 from .health import divergence_error, first_bad_period, operating_point_warnings
@@ -36,11 +36,6 @@ from .trajectory import evaluate_at
 
 #: Periods per compiled call; between calls the progress callback is told how far the run is.
 CHUNK_PERIODS = 20_000
-
-#: What a compiled user controller's plan fault code means (:func:`dtclab.engine.loop.run_user`).
-PLAN_FAULTS = {1: "its segment count is outside 1…controller.plan_segments",
-               2: "a vector index is outside 0…6", 3: "a duration is negative, not finite or longer than control.ts",
-               4: "its durations do not sum to control.ts"}
 
 ProgressFn = Callable[[int, int], None]
 
@@ -146,7 +141,7 @@ def _run_compiled(run: _Run, progress: Optional[ProgressFn]) -> None:
 
 
 def _run_compiled_user(run: _Run, ctrl: CompiledController, progress: Optional[ProgressFn]) -> None:
-    cp = ctrl.params(run.sc, run.psi_hat0)
+    cp = ctrl.parameters(run.sc, run.psi_hat0)
     cstate = np.zeros(1, ctrl.state_dtype)
     step = ctrl.bind(cp, cstate, run.samples, run.plans, run.log)
     for k0 in range(0, run.n, CHUNK_PERIODS):
@@ -155,8 +150,7 @@ def _run_compiled_user(run: _Run, ctrl: CompiledController, progress: Optional[P
                             run.ref_periods, run.ref_values, cp, cstate, run.samples, run.plans, run.pst, run.seg,
                             run.log, ctrl.plan_segments)
         if k >= 0 and fault != RUNAWAY:
-            raise DtclabInputError("controller.plan", f"invalid plan for period {k + run.delay} (computed in "
-                                   f"period {k}): {PLAN_FAULTS[fault]}")
+            raise DtclabInputError("controller.plan", plan_fault_message(run.plans[k + run.delay], k, run.delay, fault))
         _check_health(run, k, k0)
         if progress is not None:
             progress(k1, run.n)
