@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -113,6 +114,33 @@ def test_the_default_and_the_papers_operating_points_give_no_warning():
                         "operation.torque_ref": 20.0, "operation.speed_rpm": 500.0, "inverter.vdc": 311.0}) == []
 
 
+@pytest.mark.parametrize("overrides, branches", [
+    ({"control.kind": "svm", "control.model_scale.Ls": 2.0}, ("is far from",)),  # mean 3.5 N·m for 10
+    ({"control.kind": "mptc", "control.model_scale.Lm": 0.5}, ("has the opposite sign of",)),  # mean −21 N·m
+    # DTC-SVM with no torque gain: |mean| < 0.2 N·m, its sign left to chance
+    ({"control.kind": "svm", "control.torque_kp": 1e-9}, ("is far from", "has the opposite sign of")),
+    ({"operation.speed_rpm": 100.0}, ("is far from",)),  # conventional DTC's delay overshoot: 19 N·m for 10
+])
+def test_a_mean_torque_off_by_more_than_half_of_the_reference_warns(overrides, branches):
+    """Rule: warn when ``|T̄ − T*| > max(|T*|/2, T_nom/10)``; the line says whether T̄ has the
+    opposite sign. (The 0.1 s window: the start-up transient is over.)"""
+    w = _warnings(**{"operation.duration": 0.1, "operation.settle": 0.05, **overrides})
+    torque = [x for x in w if x.startswith("mean torque")]
+    assert len(torque) == 1 and any(f"{b} T* = 10 N·m (off by" in torque[0] for b in branches), w
+    assert "more than max(|T*|/2, T_nom/10) = 5 N·m" in torque[0]
+
+
+def test_a_small_bias_at_a_small_reference_does_not_warn():
+    """Conventional DTC at 1300 rpm is 1.6 N·m below T* whatever T* (the one-period delay): at
+    T* = 0 and 1 N·m that is more than half of T*, and of the opposite sign at 1 N·m, but less
+    than T_nom/10 = 3.5 N·m — no warning; the same bias at T* = 2 N·m either."""
+    for ref in (0.0, 1.0, 2.0):
+        res = dtclab.simulate(dtclab.load_scenario(None, {"operation.duration": 0.1, "operation.settle": 0.05,
+                                                          "output.dt": 0.0, "operation.torque_ref": ref}))
+        m = res.metrics
+        assert 0.5 * abs(ref) < abs(m["torque_bias"]) < 3.5 and m["warnings"] == [], (ref, m)
+
+
 def test_the_voltage_limit_is_the_six_step_fundamental():
     """|u_s| >= ω₁|ψ_s| − Rs|i_s| >= ω_e ψ* − Rs|i_s| when motoring: at a speed where the back-EMF
     ω_e ψ* alone is 10 % above 2/π·Vdc (the Rs drop is ~5 V here) the drive must warn; at 10 %
@@ -156,3 +184,39 @@ def test_warnings_leave_sweeps_and_reports_working(tmp_path):
 
     _, page = render_report(tmp_path / "D")
     assert "<h3>Warnings</h3>" in page and "far from T*" in page
+
+
+def _warned_line(where: str, runs: list) -> str:
+    """A README line summing up which of ``runs`` (scenario, metrics) warn, and how far off they are."""
+    hit = [(sc, m) for sc, m in runs if m["warnings"]]
+    kinds = sorted({sc.control.kind for sc, _ in hit})
+    speeds = sorted({sc.operation.speed_rpm for sc, _ in hit})
+    share = [100 * m["torque_mean"] / (m["torque_mean"] - m["torque_bias"]) for _, m in hit]
+    flux = sum(any(w.startswith("mean stator flux") for w in m["warnings"]) for _, m in hit)
+    rs = sorted({sc.machine.scale.Rs for sc, _ in hit})
+    parts = [f"{', '.join(kinds)} at {speeds[0]:g}–{speeds[-1]:g} rpm" if len(speeds) > 1 else
+             f"{', '.join(kinds)} at {speeds[0]:g} rpm"]
+    if rs != [1.0]:
+        parts.append(f"plant Rs × {', '.join(f'{r:g}' for r in rs)}")
+    return (f"{where}: {len(hit)} of {len(runs)} warn ({'; '.join(parts)}): mean torque {min(share):.0f} to "
+            f"{max(share):.0f} % of T*" + (f"; {flux} of them also on the flux" if flux else ""))
+
+
+def test_readme_states_which_study_runs_and_example_points_warn():
+    """The README's account of the warnings on the reproduced studies and the example sweeps is
+    this run's (the rule: above)."""
+    from dtclab.studies import STUDIES
+
+    studies = []
+    for mod in STUDIES.values():
+        batch = mod.plan_batch()
+        batch.run()
+        studies += [(batch.scenario(label), batch[label].metrics) for label in batch.runs]
+    lines = [_warned_line("the two reproduced studies", studies)]
+    for name in ("ripple-vs-speed", "mismatch-shyu-vs-kang-sul"):
+        sweep = load_sweep(Path(__file__).resolve().parents[1] / "examples" / f"{name}.toml")
+        runs = [(sc, dtclab.simulate(sc).metrics) for sc in map(sweep.scenario, sweep.points)]
+        lines.append(_warned_line(f"`examples/{name}.toml`", runs))
+    text = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
+    for line in lines:
+        assert line in text, f"README.md should state:\n{line}"

@@ -20,6 +20,24 @@ KIND_CODES = {"conventional": CONVENTIONAL, "predictive": PREDICTIVE, "kang_sul"
 #: the symmetric seven-segment space-vector sequence 000–a–b–111–b–a–000 (DTC-SVM, deadbeat).
 PLAN_SEGMENTS = {"conventional": 1, "predictive": 1, "kang_sul": 3, "shyu": 3, "svm": 7, "deadbeat": 7, "mptc": 1}
 
+#: The ``control.*`` keys each built-in kind reads beyond those every kind reads (``ts``, ``delay``,
+#: ``flux_ref``, ``estimator``, ``estimator_init``, ``deadtime_compensation``, ``model_scale``, the
+#: first sample instant). ``sample_times`` here means a second instant. Every kind also reads
+#: ``flux_band`` while it pre-magnetises (``operation.magnetize``), and ``predictive`` reads
+#: ``flux_prediction`` and the second sample only with ``current_predictor = "extrapolation"``.
+KIND_KEYS = {
+    "conventional": ("torque_band", "flux_band", "table", "comparator"),
+    "predictive": ("torque_band", "flux_band", "table", "comparator", "sample_times", "flux_prediction",
+                   "current_predictor"),
+    "kang_sul": ("flux_band", "delay_compensation"),
+    "shyu": ("flux_band", "transient_threshold", "delay_compensation"),
+    "svm": ("torque_kp", "torque_ti", "delay_compensation"),
+    "deadbeat": ("delay_compensation",),
+    "mptc": ("horizon", "flux_weight", "switching_weight", "delay_compensation"),
+}
+#: Every key some kind reads and another ignores, in the order of :data:`KIND_KEYS`.
+KIND_SPECIFIC_KEYS = tuple(dict.fromkeys(k for keys in KIND_KEYS.values() for k in keys))
+
 ESTIMATOR_CODES = {"voltage_model": 0, "ideal": 1}
 FLUX_PREDICTION_CODES = {"summarized": 0, "basic": 1, "none": 2}
 CURRENT_PREDICTOR_CODES = {"extrapolation": 0, "model": 1}

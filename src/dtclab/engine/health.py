@@ -8,14 +8,18 @@
   likely cause. (Without the check, a runaway shaft sends the
   electrical speed, and with it the quadrature nodes the metrics need, beyond any memory.)
 * **An operating point the drive does not reach** — :func:`operating_point_warnings` gives one
-  line for each of these (thresholds stated, chosen so that the reproduced studies and the example
-  sweeps warn only where the drive really misses its point — there, a flux estimator misled by
-  a plant resistance of half the controller's):
+  line for each of these (thresholds stated; on the reproduced studies and the example sweeps
+  they flag hysteresis DTC's delay overshoot at low speed and a flux estimator misled by a plant
+  resistance below the controller's — the README lists them, ``tests/test_divergence.py``
+  recomputes the list):
 
   - the steady state at (ψ*, T*, speed) needs a stator voltage above ``2/π·Vdc``, the
     fundamental of six-step operation — no switching pattern gives more; or T* is beyond the
     pull-out torque at ψ* (checked for every value the reference takes);
-  - the mean torque over the metrics window is off T* by more than ``max(|T*|, T_nom)``;
+  - the mean torque over the metrics window is off T* by more than half of T* — or has the
+    opposite sign — and by more than a tenth of T_nom (so that a T* near zero does not warn on a
+    small absolute bias): ``|T̄ − T*| > max(|T*|/2, T_nom/10)``; the line says which
+    (:data:`TORQUE_SHARE`, :data:`TORQUE_FLOOR`);
   - the mean stator flux is off ψ* by more than 20 %.
 """
 
@@ -32,6 +36,10 @@ from .loop import RUNAWAY_SPEED
 
 #: Warn when the mean flux is off ψ* by more than this share of ψ* [-].
 FLUX_TOLERANCE = 0.2
+#: Warn when the mean torque is off T* by more than this share of |T*| [-] …
+TORQUE_SHARE = 0.5
+#: … and by more than this share of the machine's nominal torque [-].
+TORQUE_FLOOR = 0.1
 
 
 def divergence_error(sc, p, k: int) -> DtclabRunError:
@@ -107,10 +115,11 @@ def operating_point_warnings(sc, plant, m, metrics: dict) -> list[str]:
     bias, mean = metrics.get("torque_bias"), metrics.get("torque_mean")
     if bias is not None and mean is not None and math.isfinite(bias):
         ref = mean - bias  # the mean reference over the window
-        allowed = max(abs(ref), plant.T_nom)
+        allowed = max(TORQUE_SHARE * abs(ref), TORQUE_FLOOR * plant.T_nom)
         if abs(bias) > allowed:
-            out.append(f"mean torque {mean:.6g} N·m is far from T* = {ref:.6g} N·m (off by {abs(bias):.4g} N·m, more than "
-                       f"max(|T*|, T_nom) = {allowed:.4g} N·m): the drive does not hold its torque")
+            how = "has the opposite sign of" if mean * ref < 0.0 else "is far from"
+            out.append(f"mean torque {mean:.6g} N·m {how} T* = {ref:.6g} N·m (off by {abs(bias):.4g} N·m, more than "
+                       f"max(|T*|/2, T_nom/10) = {allowed:.4g} N·m): the drive does not hold its torque")
     flux = metrics.get("flux_mean")
     if flux is not None and math.isfinite(flux) and abs(flux - psi) > FLUX_TOLERANCE * psi:
         out.append(f"mean stator flux {flux:.6g} Wb is far from ψ* = {psi:g} Wb (off by {abs(flux - psi) / psi:.0%}, more "

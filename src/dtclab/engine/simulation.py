@@ -24,6 +24,7 @@ from ..model.machine import rpm_to_rad_s
 from ..model.converter import InverterParams, inverter_params
 from ..model.mechanics import MechanicalParams
 from .metrics import compute_metrics
+from .notices import ignored_keys
 from ..model.propagation import stator_current
 from ..model.propagation import torque as plant_torque
 from ..common.records import CONTROLLER_STATE_DTYPE, LOG_DTYPE, MAX_PLAN_SEGMENTS, PLANT_STATE_DTYPE, SEGMENT_DTYPE
@@ -235,7 +236,8 @@ def simulate(scenario: "Scenario | dict | str | None" = None, controller: Option
     -------
     Result
         The exact piecewise solution, the controller log, dense waveforms and ``.metrics`` (with
-        ``metrics["warnings"]``: the operating point is out of the drive's reach, see
+        ``metrics["warnings"]``: keys the run ignores, :func:`~dtclab.engine.notices.ignored_keys`,
+        and an operating point out of the drive's reach, see
         :func:`~dtclab.engine.health.operating_point_warnings`).
 
     Raises
@@ -263,7 +265,7 @@ def simulate(scenario: "Scenario | dict | str | None" = None, controller: Option
     seg = run.seg[: run.pst[0]["n_segments"]]
     metrics = compute_metrics(run.m, seg, sc.operation.settle, sc.operation.duration, sc.flux_ref,
                               run.ref_times, run.ref_values)
-    metrics["warnings"] = operating_point_warnings(sc, run.plant, run.m, metrics)
+    metrics["warnings"] = ignored_keys(sc, controller is not None) + operating_point_warnings(sc, run.plant, run.m, metrics)
     dense = None
     if sc.output.dt > 0:
         dense = dense_output(run.m, seg, sc.output_start, sc.operation.duration, sc.output.dt)

@@ -1,0 +1,55 @@
+"""Scenario keys a run ignores: one notice naming those the scenario sets away from their defaults.
+
+A key only some controller kinds read (:data:`~dtclab.control.params.KIND_KEYS`) is ignored by
+the others — ``control.horizon`` by DTC-SVM, ``control.torque_band`` by MPTC, a second sample
+instant by every kind but the extrapolating predictive one — and ``control.kind`` itself when
+``simulate`` is given a controller of the user's. Setting such a key changes nothing; the notice
+says so, so that a sweep axis or a ``--set`` that does nothing does not pass for a result.
+"""
+
+from __future__ import annotations
+
+from ..control.params import KIND_KEYS, KIND_SPECIFIC_KEYS
+from ..input.scenario import ControlSection, Scenario
+
+
+def _default(key: str):
+    return ControlSection.model_fields[key].default
+
+
+def ignored_keys(sc: Scenario, user_controller: bool = False) -> list[str]:
+    """One line naming the keys of ``sc`` that the run ignores although set away from their
+    defaults (none: an empty list).
+
+    Parameters
+    ----------
+    sc : Scenario
+        The run's scenario (resolved or not).
+    user_controller : bool
+        The run uses a controller passed to ``simulate`` (plain Python or compiled): then
+        ``control.kind`` is what it ignores.
+    """
+    c = sc.control
+    if user_controller:
+        if c.kind == _default("kind"):
+            return []
+        return [f"control.kind = {c.kind!r} is ignored: the run uses the controller given to simulate()"]
+    reads = set(KIND_KEYS[c.kind])
+    if sc.operation.magnetize > 0.0:
+        reads.add("flux_band")  # the pre-magnetising flux comparator
+    if c.kind == "predictive" and c.current_predictor != "extrapolation":
+        reads -= {"flux_prediction", "sample_times"}
+    ignored = []
+    for key in KIND_SPECIFIC_KEYS:
+        if key in reads:
+            continue
+        value = getattr(c, key)
+        if key == "sample_times":
+            if value is not None and len(value) > 1:
+                ignored.append(f"control.sample_times = {list(value)} beyond its first instant")
+        elif value is not None and value != _default(key):
+            ignored.append(f"control.{key} = {value!r}")
+    if not ignored:
+        return []
+    own = ", ".join(f"control.{k}" for k in KIND_KEYS[c.kind] if k != "sample_times")
+    return [f"ignored by control.kind = {c.kind!r}: {', '.join(ignored)} (the kind-specific keys it reads: {own})"]
