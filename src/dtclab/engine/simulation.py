@@ -265,7 +265,8 @@ def simulate(scenario: "Scenario | dict | str | None" = None, controller: Option
     seg = run.seg[: run.pst[0]["n_segments"]]
     metrics = compute_metrics(run.m, seg, sc.operation.settle, sc.operation.duration, sc.flux_ref,
                               run.ref_times, run.ref_values)
-    metrics["warnings"] = ignored_keys(sc, controller is not None) + operating_point_warnings(sc, run.plant, run.m, metrics)
+    metrics["warnings"] = operating_point_warnings(sc, run.plant, run.m, metrics)
+    metrics["warnings"] = ignored_keys(sc, controller is not None) + metrics["warnings"]
     dense = None
     if sc.output.dt > 0:
         dense = dense_output(run.m, seg, sc.output_start, sc.operation.duration, sc.output.dt)

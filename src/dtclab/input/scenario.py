@@ -26,7 +26,8 @@ from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, ValidationError,
 
 from ..common.errors import DtclabInputError
 from ..common.records import MAX_HORIZON
-from ..model.machine import MachineParams, default_torque_pi, machine_preset, preset_names, rpm_to_rad_s
+from ..model.machine import MachineParams, machine_preset, preset_names, rpm_to_rad_s
+from ..model.machine import default_torque_pi
 from ..model.steady import steady_state
 
 _CONFIG = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False, validate_default=True, frozen=True)
