@@ -64,9 +64,10 @@ def _staged(parent: Path, prefix: str):
 
 def _check_interrupted(code: int, err: list[str], signum: int, written: bool) -> None:
     assert code == 128 + signum, (code, err)
-    if err and err[0].startswith("Exception ignored on calling ctypes callback function"):
-        # the signal landed while numba was compiling (a cache not warm yet): Python reports the
-        # exception the compiler's callback dropped, and the command raises it again at its next step
+    if err and err[0].startswith("Exception ignored"):
+        # the signal landed where Python drops exceptions — a callback of numba's compiler (a cache
+        # not warm yet), a weak reference's callback during garbage collection: Python reports the
+        # dropped exception, and the command raises it again at its next step
         assert "Interrupted" in "\n".join(err), err
         err = err[-1:]
     assert len(err) == 1, err
