@@ -136,11 +136,19 @@ def test_reproduce_interrupted_leaves_every_previous_study(tmp_path, reproduced,
     for name in ("kaboli2008", "shyu2010"):
         shutil.copytree(src / name, out / name)
     previous = tree(out)
+    inodes = {name: (out / name).stat().st_ino for name in ("kaboli2008", "shyu2010")}
     proc = _start(["reproduce", "--out", out], _staged(out, ".stage."))
     code, err = _signal_at(proc, RNG.uniform(0.0, 2.0), signum)
-    assert tree(out) == previous  # both studies as they were (the whole reproduce takes longer)
+    # the studies as they were, or (the signal came after they were published together) the new
+    # ones — the same files, the studies being deterministic, in new directories
+    assert tree(out) == previous
     assert leftovers(tmp_path) == []
-    _check_interrupted(code, err, signum, written=False)
+    swapped = {name: (out / name).stat().st_ino != ino for name, ino in inodes.items()}
+    assert len(set(swapped.values())) == 1, swapped  # both or neither
+    if code == 0:  # finished before the instant
+        assert all(swapped.values())
+        return
+    _check_interrupted(code, err, signum, written=swapped["kaboli2008"])
 
 
 def _committed(db: Path) -> int:
