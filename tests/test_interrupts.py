@@ -62,14 +62,20 @@ def _staged(parent: Path, prefix: str):
     return lambda: any(p.name.startswith(prefix) and p.name.endswith(".partial") for p in parent.iterdir())
 
 
+def _said(err: list[str]) -> list[str]:
+    """The command's own lines of stderr. A signal that lands where Python drops exceptions — a
+    callback of numba's compiler (a cache not warm yet), a destructor or a weak reference's
+    callback during garbage collection — makes Python report the dropped exception first; the
+    command raises it again at its next step and says its one line."""
+    if err and err[0].startswith("Exception ignored"):
+        assert "Interrupted" in "\n".join(err), err
+        return err[-1:]
+    return err
+
+
 def _check_interrupted(code: int, err: list[str], signum: int, written: bool) -> None:
     assert code == 128 + signum, (code, err)
-    if err and err[0].startswith("Exception ignored"):
-        # the signal landed where Python drops exceptions — a callback of numba's compiler (a cache
-        # not warm yet), a weak reference's callback during garbage collection: Python reports the
-        # dropped exception, and the command raises it again at its next step
-        assert "Interrupted" in "\n".join(err), err
-        err = err[-1:]
+    err = _said(err)
     assert len(err) == 1, err
     if written:
         assert err[0].startswith("interrupted after ") and "written whole" in err[0], err
@@ -171,6 +177,7 @@ def test_sweep_interrupted_keeps_whole_points_and_says_how_many(tmp_path, signum
 
         assert sorted(pq.read_table(out / "results.parquet").column("point").to_pylist()) == list(range(n))
         return
+    err = _said(err)
     assert code == 128 + signum and len(err) == 1, (code, err)
     assert not (out / "results.parquet").exists()
     if (out / "store.sqlite").exists():
