@@ -14,7 +14,7 @@ from typing import Any, Callable, Optional
 import numpy as np
 
 from ..control.builtin import control_params, new_plans, new_samples
-from ..control.compiled import CompiledController
+from ..control.compiled import CompiledController, plan_fault_message
 from ..control.params import PLAN_SEGMENTS
 from ..control.protocol import Controller, Measurement, check_controller, check_plan
 from .health import divergence_error, first_bad_period, operating_point_warnings
@@ -25,6 +25,7 @@ from ..model.converter import InverterParams, inverter_params
 from ..model.losses import LossModel
 from ..model.mechanics import MechanicalParams
 from .metrics import compute_metrics
+from .notices import ignored_keys
 from ..model.propagation import stator_current
 from ..model.propagation import torque as plant_torque
 from ..common.records import CONTROLLER_STATE_DTYPE, LOG_DTYPE, MAX_PLAN_SEGMENTS, PLANT_STATE_DTYPE, SEGMENT_DTYPE
@@ -37,11 +38,6 @@ from .trajectory import evaluate_at
 
 #: Periods per compiled call; between calls the progress callback is told how far the run is.
 CHUNK_PERIODS = 20_000
-
-#: What a compiled user controller's plan fault code means (:func:`dtclab.engine.loop.run_user`).
-PLAN_FAULTS = {1: "its segment count is outside 1…controller.plan_segments",
-               2: "a vector index is outside 0…6", 3: "a duration is negative, not finite or longer than control.ts",
-               4: "its durations do not sum to control.ts"}
 
 ProgressFn = Callable[[int, int], None]
 
@@ -153,7 +149,7 @@ def _run_compiled(run: _Run, progress: Optional[ProgressFn]) -> None:
 
 
 def _run_compiled_user(run: _Run, ctrl: CompiledController, progress: Optional[ProgressFn]) -> None:
-    cp = ctrl.params(run.sc, run.psi_hat0)
+    cp = ctrl.parameters(run.sc, run.psi_hat0)
     cstate = np.zeros(1, ctrl.state_dtype)
     step = ctrl.bind(cp, cstate, run.samples, run.plans, run.log)
     for k0 in range(0, run.n, CHUNK_PERIODS):
@@ -162,8 +158,7 @@ def _run_compiled_user(run: _Run, ctrl: CompiledController, progress: Optional[P
                             run.ref_periods, run.ref_values, cp, cstate, run.samples, run.plans, run.pst, run.seg,
                             run.log, ctrl.plan_segments)
         if k >= 0 and fault != RUNAWAY:
-            raise DtclabInputError("controller.plan", f"invalid plan for period {k + run.delay} (computed in "
-                                   f"period {k}): {PLAN_FAULTS[fault]}")
+            raise DtclabInputError("controller.plan", plan_fault_message(run.plans[k + run.delay], k, run.delay, fault))
         _check_health(run, k, k0)
         if progress is not None:
             progress(k1, run.n)
@@ -248,7 +243,8 @@ def simulate(scenario: "Scenario | dict | str | None" = None, controller: Option
     -------
     Result
         The exact piecewise solution, the controller log, dense waveforms and ``.metrics`` (with
-        ``metrics["warnings"]``: the operating point is out of the drive's reach, see
+        ``metrics["warnings"]``: keys the run ignores, :func:`~dtclab.engine.notices.ignored_keys`,
+        and an operating point out of the drive's reach, see
         :func:`~dtclab.engine.health.operating_point_warnings`).
 
     Raises
@@ -277,6 +273,7 @@ def simulate(scenario: "Scenario | dict | str | None" = None, controller: Option
     metrics = compute_metrics(run.m, seg, sc.operation.settle, sc.operation.duration, sc.flux_ref,
                               run.ref_times, run.ref_values, loss_model(sc))
     metrics["warnings"] = operating_point_warnings(sc, run.plant, run.m, metrics)
+    metrics["warnings"] = ignored_keys(sc, controller is not None) + metrics["warnings"]
     dense = None
     if sc.output.dt > 0:
         dense = dense_output(run.m, seg, sc.output_start, sc.operation.duration, sc.output.dt)
