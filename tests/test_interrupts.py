@@ -41,9 +41,18 @@ def _start(args: list, ready) -> subprocess.Popen:
     return proc
 
 
-def _signal_at(proc: subprocess.Popen, delay: float, signum: int) -> tuple[int, list[str]]:
-    time.sleep(delay)
-    if proc.poll() is None:
+def _signal_at(proc: subprocess.Popen, delay: float, signum: int, when=None) -> tuple[int, list[str]]:
+    """Send ``signum`` after ``delay`` seconds (or, with ``when``, as soon as ``when()`` holds) if the
+    command still runs; its exit code and stderr lines. ``proc.sent`` says whether it was sent."""
+    deadline = time.time() + 60
+    if when is None:
+        time.sleep(delay)
+    else:
+        while not when() and proc.poll() is None:
+            assert time.time() < deadline, "the awaited moment never came"
+            time.sleep(0.002)
+    proc.sent = proc.poll() is None
+    if proc.sent:
         proc.send_signal(signum)
     _, err = proc.communicate(timeout=120)
     return proc.returncode, [ln for ln in err.splitlines() if ln.strip()]
@@ -53,13 +62,20 @@ def _staged(parent: Path, prefix: str):
     return lambda: any(p.name.startswith(prefix) and p.name.endswith(".partial") for p in parent.iterdir())
 
 
+def _said(err: list[str]) -> list[str]:
+    """The command's own lines of stderr. A signal that lands where Python drops exceptions — a
+    callback of numba's compiler (a cache not warm yet), a destructor or a weak reference's
+    callback during garbage collection — makes Python report the dropped exception first; the
+    command raises it again at its next step and says its one line."""
+    if err and err[0].startswith("Exception ignored"):
+        assert "Interrupted" in "\n".join(err), err
+        return err[-1:]
+    return err
+
+
 def _check_interrupted(code: int, err: list[str], signum: int, written: bool) -> None:
     assert code == 128 + signum, (code, err)
-    if err and err[0].startswith("Exception ignored on calling ctypes callback function"):
-        # the signal landed while numba was compiling (a cache not warm yet): Python reports the
-        # exception the compiler's callback dropped, and the command raises it again at its next step
-        assert "Interrupted" in "\n".join(err), err
-        err = err[-1:]
+    err = _said(err)
     assert len(err) == 1, err
     if written:
         assert err[0].startswith("interrupted after ") and "written whole" in err[0], err
@@ -67,16 +83,36 @@ def _check_interrupted(code: int, err: list[str], signum: int, written: bool) ->
         assert err[0] == "interrupted: nothing written", err
 
 
-@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM, signal.SIGINT, signal.SIGTERM])
-def test_run_interrupted_anywhere_leaves_the_previous_result_or_the_new_one(tmp_path, signum):
+def _new_result_in_place(d: Path):
+    def ready() -> bool:
+        try:
+            return tomllib.loads((d / "scenario.toml").read_text())["operation"]["speed_rpm"] == 700.0
+        except (OSError, tomllib.TOMLDecodeError, KeyError):
+            return False  # not there yet, or being swapped
+    return ready
+
+
+#: When the signal is sent: ``computing`` — as soon as the staging directory exists (the run then
+#: computes for ~0.5 s: the signal certainly lands mid-run), ``random`` — a seeded instant from
+#: then to after the end, ``written`` — as soon as the new result is in place (the command may
+#: already have ended: then no signal is sent).
+@pytest.mark.parametrize("signum, when", [(signal.SIGINT, "computing"), (signal.SIGTERM, "computing"),
+                                          (signal.SIGINT, "random"), (signal.SIGTERM, "random"),
+                                          (signal.SIGTERM, "written")])
+def test_run_interrupted_anywhere_leaves_the_previous_result_or_the_new_one(tmp_path, signum, when):
     d = tmp_path / "D"
     code, _, err = invoke("run", *SHORT, "--out", d)
     assert code == 0, err
     previous = tree(d)
     proc = _start(["run", *NEW_RUN, "--out", d], _staged(tmp_path, ".D."))
-    code, err = _signal_at(proc, RNG.uniform(0.0, 1.6), signum)
+    code, err = _signal_at(proc, RNG.uniform(0.0, 1.6) if when == "random" else 0.0, signum,
+                           {"computing": None, "random": None, "written": _new_result_in_place(d)}[when])
     assert leftovers(tmp_path) == []
     now = tree(d)
+    if when == "computing":  # mid-run: the previous result, and the line that says so
+        assert proc.sent and now == previous
+    if when == "written":
+        assert now != previous
     if now == previous:
         _check_interrupted(code, err, signum, written=False)
         return
@@ -106,11 +142,19 @@ def test_reproduce_interrupted_leaves_every_previous_study(tmp_path, reproduced,
     for name in ("kaboli2008", "shyu2010"):
         shutil.copytree(src / name, out / name)
     previous = tree(out)
+    inodes = {name: (out / name).stat().st_ino for name in ("kaboli2008", "shyu2010")}
     proc = _start(["reproduce", "--out", out], _staged(out, ".stage."))
     code, err = _signal_at(proc, RNG.uniform(0.0, 2.0), signum)
-    assert tree(out) == previous  # both studies as they were (the whole reproduce takes longer)
+    # the studies as they were, or (the signal came after they were published together) the new
+    # ones — the same files, the studies being deterministic, in new directories
+    assert tree(out) == previous
     assert leftovers(tmp_path) == []
-    _check_interrupted(code, err, signum, written=False)
+    swapped = {name: (out / name).stat().st_ino != ino for name, ino in inodes.items()}
+    assert len(set(swapped.values())) == 1, swapped  # both or neither
+    if code == 0:  # finished before the instant
+        assert all(swapped.values())
+        return
+    _check_interrupted(code, err, signum, written=swapped["kaboli2008"])
 
 
 def _committed(db: Path) -> int:
@@ -133,6 +177,7 @@ def test_sweep_interrupted_keeps_whole_points_and_says_how_many(tmp_path, signum
 
         assert sorted(pq.read_table(out / "results.parquet").column("point").to_pylist()) == list(range(n))
         return
+    err = _said(err)
     assert code == 128 + signum and len(err) == 1, (code, err)
     assert not (out / "results.parquet").exists()
     if (out / "store.sqlite").exists():

@@ -17,6 +17,11 @@ key                        definition
 ``current_ripple_rms``     phase rms of ``i_s − i_1`` [A], see below
 ``current_thd``            ``sqrt(mean(|i_s − i_1|²)) / |I_1|`` [-]
 ``switching_frequency_hz`` average device switching frequency: leg commutations / (6 · window) [Hz]
+``switching_loss_w``       inverter switching loss: Σ e_sw·|i_x|·Vdc over the leg commutations / window
+                           [W] (device model and default ``inverter.e_sw``: :mod:`dtclab.model.losses`)
+``conduction_loss_w``      inverter conduction loss: ``mean(Σ_x v_th·|i_x| + R_on·i_x²)`` over the three
+                           legs [W] (``inverter.threshold_voltage``, ``inverter.on_resistance``)
+``inverter_loss_w``        ``switching_loss_w + conduction_loss_w`` [W]
 ``stator_frequency_hz``    ω₁/2π, the mean angular speed of the stator flux [Hz]
 ``speed_rms_error``        with a speed loop: ``sqrt(mean((n − n*)²))`` [rpm], n the shaft speed, n*
                            the speed reference (each step from its time); None without one
@@ -44,13 +49,12 @@ import numba
 import numpy as np
 
 from ..common.errors import DtclabRunError
+from ..model.losses import LossModel, inverter_losses
 from .trajectory import GAUSS_W, GAUSS_X, gauss_nodes, sub_intervals
 
 #: Most quadrature nodes the metrics of one run may use (memory guard: about 100 bytes each, so
 #: ~2 GB; a 1e6-period run at 1300 rpm needs ~3e6).
 MAX_QUADRATURE_NODES = 20_000_000
-
-_POPCOUNT = np.array([0, 1, 1, 2, 1, 2, 2, 3], dtype=np.int64)
 
 METRIC_KEYS = (
     "ripple_factor",
@@ -64,9 +68,19 @@ METRIC_KEYS = (
     "current_ripple_rms",
     "current_thd",
     "switching_frequency_hz",
+    "switching_loss_w",
+    "conduction_loss_w",
+    "inverter_loss_w",
     "stator_frequency_hz",
     "speed_rms_error",
 )
+
+#: Unit of each metric ("–": none).
+METRIC_UNITS = {"ripple_factor": "–", "torque_mean": "N·m", "torque_rms_error": "N·m", "torque_std": "N·m",
+                "torque_bias": "N·m", "flux_mean": "Wb", "flux_rms_error": "Wb", "current_rms": "A",
+                "current_ripple_rms": "A", "current_thd": "–", "switching_frequency_hz": "Hz",
+                "switching_loss_w": "W", "stator_frequency_hz": "Hz"}
+METRIC_UNITS.update({"conduction_loss_w": "W", "inverter_loss_w": "W", "speed_rms_error": "rpm"})
 
 
 @numba.njit(cache=True)
@@ -163,7 +177,9 @@ def window_moments(t, w, torque, torque_ref, i_s, flux, flux_ref, omega1: float)
 
 def metrics_from_samples(t: np.ndarray, w: np.ndarray, torque: np.ndarray, torque_ref: np.ndarray,
                          i_s: np.ndarray, psi_s: np.ndarray, flux_ref: "float | np.ndarray", commutations: int,
-                         window: float, phase_stride: int = 1, flux: "np.ndarray | None" = None) -> dict:
+                         window: float, phase_stride: int = 1, flux: "np.ndarray | None" = None,
+                         switching_energy_j: "float | None" = None,
+                         conduction_energy_j: "float | None" = None) -> dict:
     """The metric table from quadrature nodes of any waveform (simulated or analytic).
 
     Parameters
@@ -184,12 +200,18 @@ def metrics_from_samples(t: np.ndarray, w: np.ndarray, torque: np.ndarray, torqu
         Use every n-th node to fit the flux phase (ω₁).
     flux : ndarray, optional
         |ψ_s| at the nodes, if already known [Wb].
+    switching_energy_j, conduction_energy_j : float, optional
+        Switching and conduction energy of the inverter inside the window [J]
+        (``switching_loss_w``, ``conduction_loss_w`` are None without them, ``inverter_loss_w``
+        without either).
     """
     omega1 = mean_angular_speed(t, psi_s, w, phase_stride)
     flux_ref = np.asarray(flux_ref, dtype=np.float64).reshape(-1)
     (t_mean, ref_mean, var_t, mse_t, f_mean, mse_f, mean_i2, i1, mse_r) = window_moments(
         t, w, torque, torque_ref, i_s, np.abs(psi_s) if flux is None else flux, flux_ref, omega1)
     ripple = math.sqrt(mse_r)
+    switching = None if switching_energy_j is None else switching_energy_j / window
+    conduction = None if conduction_energy_j is None else conduction_energy_j / window
     return {
         "ripple_factor": math.sqrt(var_t) / abs(t_mean) if t_mean != 0.0 else None,
         "torque_mean": t_mean,
@@ -202,19 +224,11 @@ def metrics_from_samples(t: np.ndarray, w: np.ndarray, torque: np.ndarray, torqu
         "current_ripple_rms": ripple / math.sqrt(2.0),
         "current_thd": ripple / abs(i1) if abs(i1) > 0.0 else None,
         "switching_frequency_hz": commutations / (6.0 * window),
+        "switching_loss_w": switching,
+        "conduction_loss_w": conduction,
+        "inverter_loss_w": None if switching is None or conduction is None else switching + conduction,
         "stator_frequency_hz": omega1 / (2.0 * math.pi),
     }
-
-
-@numba.njit(cache=True)
-def window_commutations(seg, t_a: float, t_b: float) -> int:
-    """Leg commutations at segment boundaries ``t_a <= t < t_b`` (the window is half-open like a
-    period): the bits that differ between consecutive switching states."""
-    n = 0
-    for i in range(1, seg.shape[0]):
-        if t_a <= seg[i].t < t_b:
-            n += _POPCOUNT[seg[i].state ^ seg[i - 1].state]
-    return n
 
 
 @numba.njit(cache=True)
@@ -230,7 +244,7 @@ def reference_at(ref_times, ref_values, t):
 
 
 def compute_metrics(m, seg: np.ndarray, t_a: float, t_b: float, flux_ref, ref_times: np.ndarray,
-                    ref_values: np.ndarray) -> dict:
+                    ref_values: np.ndarray, losses: LossModel) -> dict:
     """All metrics of the module table over ``[t_a, t_b]`` of a recorded run.
 
     Parameters
@@ -245,6 +259,8 @@ def compute_metrics(m, seg: np.ndarray, t_a: float, t_b: float, flux_ref, ref_ti
         ψ* [Wb], or its piecewise-constant schedule ``(times [s], values [Wb])`` (field weakening).
     ref_times, ref_values : ndarray
         Piecewise-constant torque reference: value ``ref_values[i]`` from ``ref_times[i]`` [s, N·m].
+    losses : LossModel
+        The inverter's device model (:mod:`dtclab.model.losses`).
     """
     n = sub_intervals(m, seg, t_a, t_b) * GAUSS_X.size
     if n > MAX_QUADRATURE_NODES:
@@ -256,9 +272,10 @@ def compute_metrics(m, seg: np.ndarray, t_a: float, t_b: float, flux_ref, ref_ti
     t_ref = reference_at(ref_times, ref_values, t)
     if isinstance(flux_ref, tuple):
         flux_ref = reference_at(np.asarray(flux_ref[0], dtype=np.float64), np.asarray(flux_ref[1], dtype=np.float64), t)
-    comm = window_commutations(seg, t_a, t_b)
+    comm, e_switching, e_conduction = inverter_losses(m, seg, t_a, t_b, w, i_s, losses)
     # one phase sample per sub-interval (they are at most about 0.25 rad of rotation long)
-    return metrics_from_samples(t, w, torque, t_ref, i_s, psi_s, flux_ref, comm, t_b - t_a, GAUSS_X.size, flux)
+    return metrics_from_samples(t, w, torque, t_ref, i_s, psi_s, flux_ref, comm, t_b - t_a, GAUSS_X.size, flux,
+                                e_switching, e_conduction)
 
 
 def speed_rms_error(seg: np.ndarray, pp: float, t_a: float, t_b: float, ref_times: np.ndarray,

@@ -14,7 +14,7 @@ from typing import Any, Callable, Optional
 import numpy as np
 
 from ..control.builtin import control_params, new_plans, new_samples
-from ..control.compiled import CompiledController
+from ..control.compiled import CompiledController, plan_fault_message
 from ..control.fieldweakening import NO_FIELD_WEAKENING, field_weakening, scenario_flux
 from ..control.speed import NO_SPEED_LOOP, speed_params, speed_reference
 from ..control.params import PLAN_SEGMENTS
@@ -25,8 +25,10 @@ from .loop import (RUNAWAY, dead_time_cache, execute_period_at, plant_state_ok_a
 from ..common.errors import DtclabInputError
 from ..model.machine import rpm_to_rad_s
 from ..model.converter import InverterParams, inverter_params
+from ..model.losses import LossModel
 from ..model.mechanics import LOAD_MODELS, MechanicalParams
 from .metrics import compute_metrics, speed_rms_error
+from .notices import ignored_keys
 from ..model.propagation import stator_current
 from ..model.propagation import torque as plant_torque
 from ..common.records import (CONTROLLER_STATE_DTYPE, LOG_DTYPE, MAX_PLAN_SEGMENTS, PLANT_STATE_DTYPE, SEGMENT_DTYPE,
@@ -40,11 +42,6 @@ from .trajectory import evaluate_at
 
 #: Periods per compiled call; between calls the progress callback is told how far the run is.
 CHUNK_PERIODS = 20_000
-
-#: What a compiled user controller's plan fault code means (:func:`dtclab.engine.loop.run_user`).
-PLAN_FAULTS = {1: "its segment count is outside 1…controller.plan_segments",
-               2: "a vector index is outside 0…6", 3: "a duration is negative, not finite or longer than control.ts",
-               4: "its durations do not sum to control.ts"}
 
 ProgressFn = Callable[[int, int], None]
 
@@ -80,6 +77,12 @@ def inverter_of(sc: Scenario) -> InverterParams:
     """The compiled inverter parameters of a scenario (:mod:`dtclab.model.converter`)."""
     inv = sc.inverter
     return inverter_params(inv.dead_time, inv.threshold_voltage, inv.min_pulse)
+
+
+def loss_model(sc: Scenario) -> LossModel:
+    """The device model the loss metrics use (:mod:`dtclab.model.losses`)."""
+    inv = sc.inverter
+    return LossModel(inv.e_sw, inv.threshold_voltage, inv.on_resistance, inv.dead_time)
 
 
 def initial_state(sc: Scenario) -> tuple[complex, complex]:
@@ -180,7 +183,7 @@ def _run_compiled(run: _Run, progress: Optional[ProgressFn]) -> None:
 
 
 def _run_compiled_user(run: _Run, ctrl: CompiledController, progress: Optional[ProgressFn]) -> None:
-    cp = ctrl.params(run.sc, run.psi_hat0)
+    cp = ctrl.parameters(run.sc, run.psi_hat0)
     cstate = np.zeros(1, ctrl.state_dtype)
     step = ctrl.bind(cp, cstate, run.samples, run.plans, run.log)
     for k0 in range(0, run.n, CHUNK_PERIODS):
@@ -189,8 +192,7 @@ def _run_compiled_user(run: _Run, ctrl: CompiledController, progress: Optional[P
                             run.ref_periods, run.ref_values, cp, cstate, run.samples, run.plans, run.pst, run.seg,
                             run.log, run.drive, ctrl.plan_segments)
         if k >= 0 and fault != RUNAWAY:
-            raise DtclabInputError("controller.plan", f"invalid plan for period {k + run.delay} (computed in "
-                                   f"period {k}): {PLAN_FAULTS[fault]}")
+            raise DtclabInputError("controller.plan", plan_fault_message(run.plans[k + run.delay], k, run.delay, fault))
         _check_health(run, k, k0)
         if progress is not None:
             progress(k1, run.n)
@@ -279,7 +281,8 @@ def simulate(scenario: "Scenario | dict | str | None" = None, controller: Option
     -------
     Result
         The exact piecewise solution, the controller log, dense waveforms and ``.metrics`` (with
-        ``metrics["warnings"]``: the operating point is out of the drive's reach, see
+        ``metrics["warnings"]``: keys the run ignores, :func:`~dtclab.engine.notices.ignored_keys`,
+        and an operating point out of the drive's reach, see
         :func:`~dtclab.engine.health.operating_point_warnings`).
 
     Raises
@@ -307,7 +310,7 @@ def simulate(scenario: "Scenario | dict | str | None" = None, controller: Option
     seg = run.seg[: run.pst[0]["n_segments"]]
     ref_times, ref_values, flux_ref = _given_references(run)
     op = sc.operation
-    metrics = compute_metrics(run.m, seg, op.settle, op.duration, flux_ref, ref_times, ref_values)
+    metrics = compute_metrics(run.m, seg, op.settle, op.duration, flux_ref, ref_times, ref_values, loss_model(sc))
     metrics["speed_rms_error"] = None
     if run.drive[0].enabled:
         times, values = speed_reference(sc)
@@ -318,6 +321,7 @@ def simulate(scenario: "Scenario | dict | str | None" = None, controller: Option
         inside = (run.log["t_apply"] >= op.settle) & (run.log["t_apply"] < op.duration)
         flux_ref_mean = float(run.log["flux_ref"][inside].mean()) if inside.any() else None
     metrics["warnings"] = operating_point_warnings(sc, run.plant, run.m, metrics, flux_ref_mean)
+    metrics["warnings"] = ignored_keys(sc, controller is not None) + metrics["warnings"]
     dense = None
     if sc.output.dt > 0:
         dense = dense_output(run.m, seg, sc.output_start, sc.operation.duration, sc.output.dt)

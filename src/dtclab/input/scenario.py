@@ -26,7 +26,9 @@ from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, ValidationError,
 
 from ..common.errors import DtclabInputError
 from ..common.records import MAX_HORIZON, MAX_LOAD_STEPS
+from ..model.losses import E_SW_DEFAULT
 from ..model.machine import MachineParams, machine_preset, preset_names, rpm_to_rad_s
+from ..model.machine import default_torque_pi
 from ..model.steady import steady_state
 
 _CONFIG = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False, validate_default=True, frozen=True)
@@ -79,6 +81,7 @@ class InverterSection(BaseModel):
     threshold_voltage: float = _f(0.0, "V", ge=0, le=1e4)
     on_resistance: float = _f(0.0, "Ω", ge=0, le=1e3)
     min_pulse: float = _f(0.0, "s", ge=0, le=1e-3)
+    e_sw: float = _f(E_SW_DEFAULT, "J/(A·V)", ge=0, le=1e-3)  # switching energy per commutation / (|i|·Vdc)
 
 
 class ControlSection(BaseModel):
@@ -213,18 +216,25 @@ class Scenario(BaseModel):
 
     def resolved(self) -> "Scenario":
         """This scenario with every derived default filled in: flux reference, sample times, output
-        start; with a speed loop, the mechanics it implies and its speed reference; the load speed
-        of a speed-dependent load."""
+        start; for DTC-SVM the torque-PI gains of the controller's model; with a speed loop, the
+        mechanics it implies and its speed reference; the load speed of a speed-dependent load."""
         op = self.operation
-        pi = self.control.speed_control == "pi"
-        if (self.control.flux_ref is not None and self.control.sample_times is not None
-                and self.output.start is not None and (not pi or (op.mechanics and op.speed_ref_rpm is not None))
+        c = self.control
+        pi = c.speed_control == "pi"
+        gains = c.kind == "svm" and (c.torque_kp is None or c.torque_ti is None)
+        if (c.flux_ref is not None and c.sample_times is not None and self.output.start is not None and not gains
+                and (not pi or (op.mechanics and op.speed_ref_rpm is not None))
                 and (op.load_model == "constant" or op.load_speed_rpm is not None)):
             return self
         # the derived values are valid by construction: no second validation needed
-        control = self.control.model_copy(update={"flux_ref": self.flux_ref, "sample_times": list(self.sample_times)})
+        update = {"flux_ref": self.flux_ref, "sample_times": list(self.sample_times)}
+        if gains:
+            kp, ti = default_torque_pi(self.controller_machine(), self.flux_ref)
+            update.update(torque_kp=kp if c.torque_kp is None else c.torque_kp,
+                          torque_ti=ti if c.torque_ti is None else c.torque_ti)
+        control = c.model_copy(update=update)
         output = self.output.model_copy(update={"start": self.output_start})
-        update: dict = {}
+        update = {}
         if pi:
             update.update(mechanics=True, speed_ref_rpm=op.speed_ref_rpm if op.speed_ref_rpm is not None else op.speed_rpm)
         if op.load_model != "constant":
@@ -536,7 +546,9 @@ def expand_dotted(doc: dict, where: str = "") -> dict:
 
 
 def parse_override(item: str) -> tuple[str, Any]:
-    """Parse one ``--set key=value``: the value is read as a TOML value, else kept as a string."""
+    """Parse one ``--set key=value``: the value is read as a TOML value, else kept as a string;
+    ``none`` for a key whose default is derived (``control.torque_kp=none``) is None: the
+    automatic value again (as leaving the key out)."""
     if "=" not in item:
         raise DtclabInputError("--set", f"expected key=value, got {item!r}")
     key, raw = item.split("=", 1)
@@ -546,7 +558,22 @@ def parse_override(item: str) -> tuple[str, Any]:
         value = tomllib.loads(f"v = {raw}")["v"]
     except tomllib.TOMLDecodeError:
         value = raw
+        if raw == "none" and _default_is_none(key):  # back to the automatic value (TOML has no null)
+            value = None
     return key, value
+
+
+def _default_is_none(key: str) -> bool:
+    """Whether a dotted key names a field whose default is None, i.e. derived when not given
+    (``control.torque_kp``, ``control.flux_ref``, ``machine.Rs``)."""
+    model: Any = Scenario
+    info = None
+    for part in key.split("."):
+        if not isinstance(model, type) or not issubclass(model, BaseModel) or part not in model.model_fields:
+            return False
+        info = model.model_fields[part]
+        model = info.annotation
+    return info is not None and info.default is None
 
 
 def dotted_get(doc: dict, key: str) -> Any:
