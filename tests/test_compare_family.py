@@ -44,11 +44,14 @@ def test_the_verdicts_on_the_papers_claims_are_pinned(family):
     assert {(c.key, b): claim_verdict(family.tables, c, b)["status"] for c in CLAIMS for b in (F, P)} == PINNED
     kaboli = claim_verdict(family.tables, CLAIMS[0])
     assert kaboli["counts"] == {"lower": 1, "equal": 6, "higher": 5}
-    # at 1300 rpm, where the delay matters most, predictive is higher at every frequency and every loss
+    # at 1300 rpm, where the delay matters most, predictive is higher at every frequency, and never
+    # lower at any loss (equal at the lowest loss both reach, higher above)
+    words = {}
     for basis in (F, P):
         cells = claim_verdict(family.tables, CLAIMS[0], basis)["cells"]
-        assert {c["word"] for c in cells if family.meta["operating_points"][c["op"]]["operation.speed_rpm"] == 1300} \
-            == {"higher"}
+        words[basis] = [c["word"] for c in cells if family.meta["operating_points"][c["op"]]["operation.speed_rpm"] == 1300]
+    assert set(words[F]) == {"higher"}
+    assert words[P] == ["equal", "higher", "higher"]
 
 
 def _places(names):

@@ -26,6 +26,8 @@ import math
 import numba
 
 from ..control.dispatch import controller_step
+from ..control.fieldweakening import flux_reference
+from ..control.speed import speed_torque_ref
 from ..model.converter import next_blank_end, pole_voltage, shift_blanking, start_blanking, take_signs
 from ..model.inverter import plan_segment_end, resolve_state, state_voltage
 from ..model.mechanics import advance_coupled
@@ -35,27 +37,9 @@ from ..model.sensing import measure_current
 
 
 @numba.njit(cache=True, inline="always")
-def _advance(m, mech, p, seg, t0: float, h: float, state: int, u: complex, vdc: float, ts: float, phi_ts, gain, md,
-             dcache) -> None:
-    """Propagate the plant state ``p`` over [t0, t0 + h) under the voltage ``u`` (commanded ``state``)
-    and record the segment. ``dcache`` holds two more lengths with their transition matrices
-    (:func:`dead_time_cache`)."""
-    psi_s = p.psi_s
-    psi_r = p.psi_r
-    if mech.enabled:
-        new_s, new_r, w_end, omega_e = advance_coupled(m, mech, psi_s, psi_r, p.omega_m, u, h)
-        p.omega_m = w_end
-    else:
-        omega_e = mech.pp * p.omega_m
-        if h == ts:
-            phi = phi_ts
-        elif h == dcache[0]:
-            phi = dcache[1]
-        elif h == dcache[2]:
-            phi = dcache[3]
-        else:
-            phi = transition_from(m, md, h)
-        new_s, new_r = step(psi_s, psi_r, u, phi, gain)
+def _record(p, seg, t0: float, h: float, state: int, u: complex, vdc: float, omega_e: float, new_s: complex,
+            new_r: complex) -> None:
+    """Append the segment ``[t0, t0 + h)`` that starts from the state in ``p``, and move ``p`` to its end."""
     r = seg[p.n_segments]
     r.t = t0
     r.dt = h
@@ -63,11 +47,76 @@ def _advance(m, mech, p, seg, t0: float, h: float, state: int, u: complex, vdc: 
     r.vdc = vdc
     r.omega_e = omega_e
     r.u = u
-    r.psi_s = psi_s
-    r.psi_r = psi_r
+    r.psi_s = p.psi_s
+    r.psi_r = p.psi_r
     p.n_segments += 1
     p.psi_s = new_s
     p.psi_r = new_r
+
+
+@numba.njit(cache=True, inline="always")
+def _advance(m, mech, p, seg, t0: float, h: float, state: int, u: complex, vdc: float, ts: float, phi_ts, gain, md,
+             dcache) -> None:
+    """Propagate the plant state ``p`` over [t0, t0 + h) under the voltage ``u`` (commanded ``state``)
+    and record the segment. ``dcache`` holds two more lengths with their transition matrices
+    (:func:`dead_time_cache`). With mechanics, a load step staged in ``p`` (:func:`stage_loads`)
+    inside the interval splits it at its exact time (one within 1e-6 Ts of an end acts at that end)."""
+    if mech.enabled:
+        _advance_shaft(m, mech, p, seg, t0, h, state, u, vdc, ts)
+        return
+    if h == ts:
+        phi = phi_ts
+    elif h == dcache[0]:
+        phi = dcache[1]
+    elif h == dcache[2]:
+        phi = dcache[3]
+    else:
+        phi = transition_from(m, md, h)
+    new_s, new_r = step(p.psi_s, p.psi_r, u, phi, gain)
+    _record(p, seg, t0, h, state, u, vdc, mech.pp * p.omega_m, new_s, new_r)
+
+
+@numba.njit(cache=True)
+def _advance_shaft(m, mech, p, seg, t0: float, h: float, state: int, u: complex, vdc: float, ts: float) -> None:
+    """:func:`_advance` with mechanics (a call, not inlined: it keeps the compiled loop small): the
+    interval split at the staged load steps inside it, each piece advanced with the shaft and recorded."""
+    tol = 1e-6 * ts
+    while True:
+        i = p.load_i
+        h1 = h
+        if i < p.load_n and p.load_t[i] < t0 + h - tol:
+            if p.load_t[i] <= t0 + tol:  # at the start: the new setting from here
+                p.load = p.load_v[i]
+                p.load_i = i + 1
+                continue
+            h1 = p.load_t[i] - t0  # inside: the piece before it, under the old setting
+        new_s, new_r, w_end, omega_e = advance_coupled(m, mech, p.psi_s, p.psi_r, p.omega_m, u, h1, p.load)
+        p.omega_m = w_end
+        _record(p, seg, t0, h1, state, u, vdc, omega_e, new_s, new_r)
+        if h1 == h:
+            return
+        t0 += h1
+        h -= h1
+        p.load = p.load_v[i]
+        p.load_i = i + 1
+
+
+@numba.njit(cache=True)
+def stage_loads(p, times, settings, t_end: float, ts: float) -> None:
+    """Stage in ``p`` the load steps ``(times [s], settings [N·m])`` of the schedule that act before
+    ``t_end`` [s] (the end of the period about to run; at most
+    :data:`~dtclab.common.records.MAX_LOAD_STEPS`, a limit the scenario checks), for
+    :func:`_advance`. One within 1e-6 Ts of ``t_end`` acts at the next period's start."""
+    n = 0
+    i = p.load_next
+    while i < times.shape[0] and times[i] < t_end - 1e-6 * ts and n < p.load_t.shape[0]:
+        p.load_t[n] = times[i]
+        p.load_v[n] = settings[i]
+        n += 1
+        i += 1
+    p.load_next = i
+    p.load_n = n
+    p.load_i = 0
 
 
 #: The shaft has run away beyond this speed [rad/s]: the largest ``operation.speed_rpm`` a scenario
@@ -239,14 +288,29 @@ def _plan_fault(plan, ts: float, width: int) -> int:
 RUNAWAY = 5
 
 
+@numba.njit(cache=True)
+def _references(k: int, t_ref: float, sp, sst, speed_periods, speed_values, fw, smp, vdc: float) -> float:
+    """The outer loops of period k, run after its samples: the field-weakening flux reference
+    (written into ``smp.flux_ref``, :mod:`dtclab.control.fieldweakening`) and the speed loop's T*
+    (:mod:`dtclab.control.speed`, state record ``sst``), which replaces the scheduled ``t_ref``;
+    returns T* [N·m]. A call, not inlined: only runs with an outer loop on."""
+    if fw.enabled:
+        smp.flux_ref = flux_reference(fw, vdc, smp.omega_m)
+    if sp.enabled:
+        t_ref = speed_torque_ref(sp, sst, k, speed_periods, speed_values, smp.omega_m, smp.flux_ref)
+    return t_ref
+
+
 @numba.njit(cache=True, inline="always")
 def _periods(step, k_start: int, k_end: int, m, mech, sens, inv, vdc: float, ts: float, delay: int,
-             ref_periods, ref_values, cp, cstate, samples, plans, pst, seg, log, check_width: int):
+             ref_periods, ref_values, cp, cstate, samples, plans, pst, seg, log, drive, check_width: int):
     """The period loop of DESIGN.md §2 for the controller ``step`` (the interface of
     :func:`~dtclab.control.dispatch.controller_step`).
 
     The torque reference is ``ref_values[i]`` from period ``ref_periods[i]`` on (the first period
-    that sees each step, :func:`dtclab.input.timeline.first_periods`).
+    that sees each step, :func:`dtclab.input.timeline.first_periods`), or the speed loop's.
+    ``drive = (speed params, speed-reference periods, values [rad/s], speed state, field weakening,
+    (load-step times [s], settings [N·m]))`` (:func:`_references`, :func:`_advance`).
 
     With ``check_width > 0`` (a user's compiled controller) every plan is checked
     (:func:`_plan_fault`) and the controller's log row gets its times and reference.
@@ -262,6 +326,10 @@ def _periods(step, k_start: int, k_end: int, m, mech, sens, inv, vdc: float, ts:
     smp = samples[0]
     phi_ts, gain, md = speed_cache(m, mech, p.omega_m, ts)
     dcache = dead_time_cache(m, md, inv, ts)
+    sp, speed_periods, speed_values, sstate, fw, loads = drive
+    sst = sstate[0]
+    outer = sp.enabled != 0 or fw.enabled != 0
+    load_times, load_settings = loads
     i_ref = 0
     for k in range(k_start, k_end):
         while i_ref + 1 < ref_periods.shape[0] and ref_periods[i_ref + 1] <= k:
@@ -271,20 +339,27 @@ def _periods(step, k_start: int, k_end: int, m, mech, sens, inv, vdc: float, ts:
         if delay == 0:
             for j in range(smp.n):
                 take_sample(m, sens, p, smp, j)
+            if outer:
+                t_ref = _references(k, t_ref, sp, sst, speed_periods, speed_values, fw, smp, vdc)
             step(cp, cs, k, t_ref, smp, vdc, smp.omega_m, prev, plans[k], plans[k], log[k])
             if check_width > 0:
                 fault = _plan_fault(plans[k], ts, check_width)
                 if fault != 0:
                     return k, fault
+        if mech.enabled:
+            stage_loads(p, load_times, load_settings, (k + 1) * ts, ts)
         execute_period(k, m, mech, sens, inv, vdc, ts, delay, smp, plans[k], p, seg, phi_ts, gain, md, dcache)
         if not abs(p.omega_m) <= RUNAWAY_SPEED:
             return k, RUNAWAY
         if delay == 1:
+            if outer:
+                t_ref = _references(k, t_ref, sp, sst, speed_periods, speed_values, fw, smp, vdc)
             step(cp, cs, k, t_ref, smp, vdc, smp.omega_m, prev, plans[k], plans[k + 1], log[k])
             if check_width > 0:
                 fault = _plan_fault(plans[k + 1], ts, check_width)
                 if fault != 0:
                     return k, fault
+        log[k].flux_ref = smp.flux_ref
         if check_width > 0:
             r = log[k]
             r.t = k * ts + smp.t[smp.n - 1]
@@ -295,25 +370,33 @@ def _periods(step, k_start: int, k_end: int, m, mech, sens, inv, vdc: float, ts:
 
 @numba.njit(cache=True)
 def run_builtin(k_start: int, k_end: int, m, mech, sens, inv, vdc: float, ts: float, delay: int,
-                ref_periods, ref_values, cp, cstate, samples, plans, pst, seg, log):
+                ref_periods, ref_values, cp, cstate, samples, plans, pst, seg, log, drive):
     """Periods ``k_start … k_end − 1`` with a built-in controller: the period loop of DESIGN.md §2.
 
     ``cstate``, ``samples``, ``pst`` are one-record arrays; ``plans`` has one record per period
-    plus one (a delayed decision writes ahead); ``log`` one row per period. Returns ``(-1, 0)``
-    or ``(k, RUNAWAY)`` (see :func:`_periods`).
+    plus one (a delayed decision writes ahead); ``log`` one row per period; ``drive`` the speed
+    loop, field weakening and load steps (:func:`_periods`). Returns ``(-1, 0)`` or
+    ``(k, RUNAWAY)`` (see :func:`_periods`).
     """
     return _periods(controller_step, k_start, k_end, m, mech, sens, inv, vdc, ts, delay, ref_periods, ref_values, cp,
-                    cstate, samples, plans, pst, seg, log, 0)
+                    cstate, samples, plans, pst, seg, log, drive, 0)
 
 
 @numba.njit(cache=True)
 def run_user(step, k_start: int, k_end: int, m, mech, sens, inv, vdc: float, ts: float, delay: int,
-             ref_periods, ref_values, cp, cstate, samples, plans, pst, seg, log, width: int):
+             ref_periods, ref_values, cp, cstate, samples, plans, pst, seg, log, drive, width: int):
     """:func:`run_builtin` for a user's compiled controller ``step`` (a first-class function of the
     controller interface, :mod:`dtclab.control.compiled`), checking every plan it writes against
     ``width`` segments; returns ``(-1, 0)`` or ``(period, code)`` as :func:`_periods`."""
     return _periods(step, k_start, k_end, m, mech, sens, inv, vdc, ts, delay, ref_periods, ref_values, cp, cstate,
-                    samples, plans, pst, seg, log, width)
+                    samples, plans, pst, seg, log, drive, width)
+
+
+@numba.njit(cache=True)
+def references_at(k: int, t_ref: float, drive, samples, vdc: float) -> float:
+    """:func:`_references` on a samples array (for the Python loop of user controllers)."""
+    sp, speed_periods, speed_values, sstate, fw, _ = drive
+    return _references(k, t_ref, sp, sstate[0], speed_periods, speed_values, fw, samples[0], vdc)
 
 
 @numba.njit(cache=True)
@@ -331,6 +414,9 @@ def take_samples_at(m, sens, pst, samples) -> None:
 
 @numba.njit(cache=True)
 def execute_period_at(k: int, m, mech, sens, inv, vdc: float, ts: float, delay: int, samples, plans, pst, seg,
-                      phi_ts, gain, md, dcache) -> None:
-    """:func:`execute_period` on whole arrays (for the Python loop of user controllers)."""
+                      phi_ts, gain, md, dcache, loads) -> None:
+    """:func:`execute_period` on whole arrays, with the load steps ``loads = (times, settings)``
+    staged first (for the Python loop of user controllers)."""
+    if mech.enabled:
+        stage_loads(pst[0], loads[0], loads[1], (k + 1) * ts, ts)
     execute_period(k, m, mech, sens, inv, vdc, ts, delay, samples[0], plans[k], pst[0], seg, phi_ts, gain, md, dcache)

@@ -200,8 +200,8 @@ def readme_section(comp: Comparison) -> str:
              f"{', '.join(f'{s:g}' for s in speeds)} rpm; inverter devices: threshold voltage {inv['threshold_voltage']:g} V, "
              f"on-resistance {1e3 * inv['on_resistance']:g} mΩ, switching energy {inv['e_sw']:.3g} J/(A·V) (the "
              f"600 V / 30 A class, see [Inverter losses](#inverter-losses)), dead time {1e6 * inv['dead_time']:g} µs, "
-             f"the flux estimator {'compensating' if ctl.get('deadtime_compensation') else 'not compensating'} the "
-             f"device drops. Each controller's knob, sampled until every curve covers {lo:g}–{hi:g} Hz "
+             f"the flux estimator and the model-based predictions "
+             f"{'compensating' if ctl.get('deadtime_compensation') else 'not compensating'} the device drops. Each controller's knob, sampled until every curve covers {lo:g}–{hi:g} Hz "
              f"({len(comp.rows)} runs):", "", _controllers_table(t), ""]
     for basis in BASES:
         for metric, title in README_METRICS.items():
