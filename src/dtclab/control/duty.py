@@ -49,13 +49,14 @@ import numpy as np
 
 from ..model.propagation import stator_current
 from .compensation import flight_error, next_plan_start, plan_error
-from .estimators import estimate_flux, model_advance, rotor_flux_from, torque_estimate
+from .estimators import estimate_flux, model_advance_from, rotor_flux_from, torque_estimate
 from ..model.inverter import sector as sector_of
 from ..model.inverter import vector_voltage
 from .comparators import two_level
 from .hysteresis import log_decision
 from .params import KANG_SUL
 from .plan import write_plan
+from .prediction import refresh_speed, speed_modes
 from .slopes import torque_slopes
 from .tables import active_vector
 
@@ -155,7 +156,9 @@ def duty_step(cp, cs, k: int, torque_ref: float, smp, vdc: float, omega_m: float
     omega_e = cp.model.pp * omega_m
     i0 = i1
     if cp.delay == 1 and cp.delay_compensation == 1:
-        psi_s0, psi_r0 = model_advance(cp.model, omega_e, psi, psi_r, plan_cur, smp.t[0], vdc)
+        refresh_speed(cp, cs, omega_e)  # the model's constants, kept while the speed stays the same
+        psi_s0, psi_r0 = model_advance_from(cp.model, speed_modes(cs), (cs.pc_gain[0], cs.pc_gain[1]), psi, psi_r,
+                                            plan_cur, smp.t[0], vdc)
         if cp.deadtime_compensation == 1:  # through the plan in flight as the inverter applies it
             psi_s0, i0 = _through_flight(cp, cs, plan_cur, psi_s0, psi_r0, smp.t[0], i1, vdc)
     else:

@@ -147,8 +147,13 @@ def model_advance(mh, omega_e: float, psi_s: complex, psi_r: complex, plan, offs
     Uses the exact propagator with the controller's own parameters ``mh`` and the measured speed.
     Returns the predicted ``(ψ_s, ψ_r)`` [Wb].
     """
-    md = modes(mh, omega_e)
-    gain = equilibrium_gain(mh, omega_e)
+    return model_advance_from(mh, modes(mh, omega_e), equilibrium_gain(mh, omega_e), psi_s, psi_r, plan, offset, vdc)
+
+
+@numba.njit(cache=True, inline="always")
+def model_advance_from(mh, md, gain, psi_s: complex, psi_r: complex, plan, offset: float, vdc: float):
+    """:func:`model_advance` with the speed's modes ``md`` and equilibrium gain ``gain`` given
+    (kept by the caller while the speed stays the same, :func:`dtclab.control.prediction.refresh_speed`)."""
     start = 0.0
     for j in range(plan.n):
         end = start + plan.dur[j]

@@ -58,7 +58,7 @@ def _record(p, seg, t0: float, h: float, state: int, u: complex, vdc: float, ome
 def _advance(m, mech, p, seg, t0: float, h: float, state: int, u: complex, vdc: float, ts: float, phi_ts, gain, md,
              dcache) -> None:
     """Propagate the plant state ``p`` over [t0, t0 + h) under the voltage ``u`` (commanded ``state``)
-    and record the segment. ``dcache`` holds two more lengths with their transition matrices
+    and record the segment. ``dcache`` holds four more lengths with their transition matrices
     (:func:`dead_time_cache`). With mechanics, a load step staged in ``p`` (:func:`stage_loads`)
     inside the interval splits it at its exact time (one within 1e-6 Ts of an end acts at that end)."""
     if mech.enabled:
@@ -70,6 +70,10 @@ def _advance(m, mech, p, seg, t0: float, h: float, state: int, u: complex, vdc: 
         phi = dcache[1]
     elif h == dcache[2]:
         phi = dcache[3]
+    elif h == dcache[4]:
+        phi = dcache[5]
+    elif h == dcache[6]:
+        phi = dcache[7]
     else:
         phi = transition_from(m, md, h)
     new_s, new_r = step(p.psi_s, p.psi_r, u, phi, gain)
@@ -223,7 +227,7 @@ def execute_period(k: int, m, mech, sens, inv, vdc: float, ts: float, delay: int
         Transition matrix for a full period, equilibrium gain and :func:`~dtclab.model.propagation.modes`
         at constant speed (:func:`speed_cache`).
     dcache : tuple
-        Two more interval lengths and their transition matrices (:func:`dead_time_cache`).
+        Four more interval lengths and their transition matrices (:func:`dead_time_cache`).
     """
     if inv.min_pulse > 0.0:
         drop_short_pulses(plan, ts, inv.min_pulse, p.switch_state)
@@ -245,14 +249,19 @@ def execute_period(k: int, m, mech, sens, inv, vdc: float, ts: float, delay: int
 
 
 @numba.njit(cache=True)
-def dead_time_cache(m, md, inv, ts: float):
-    """``(t_d, Φ(t_d), ts − t_d, Φ(ts − t_d))``: the two pieces of a period whose command changes at
-    its start (hysteresis DTC with dead time), at the speed of ``md``; lengths −1 without dead time."""
+def dead_time_cache(m, md, inv, ts: float, split: float = -1.0):
+    """``(t_d, Φ(t_d), ts − t_d, Φ(ts − t_d), s, Φ(s), ts − s, Φ(ts − s))``: the two pieces of a
+    period whose command changes at its start (hysteresis DTC with dead time), and the two pieces
+    of a period split at a sample offset ``split`` [s] (a second sample, as the predictive
+    controller takes), at the speed of ``md``; lengths −1 where there are none."""
     td = inv.dead_time
-    if inv.events == 0 or not 0.0 < td < ts:
-        phi0 = transition_from(m, md, 0.0)
-        return -1.0, phi0, -1.0, phi0
-    return td, transition_from(m, md, td), ts - td, transition_from(m, md, ts - td)
+    phi0 = transition_from(m, md, 0.0)
+    dead = (-1.0, phi0, -1.0, phi0)
+    if inv.events != 0 and 0.0 < td < ts:
+        dead = (td, transition_from(m, md, td), ts - td, transition_from(m, md, ts - td))
+    if not 0.0 < split < ts:
+        return dead + (-1.0, phi0, -1.0, phi0)
+    return dead + (split, transition_from(m, md, split), ts - split, transition_from(m, md, ts - split))
 
 
 @numba.njit(cache=True)
@@ -325,7 +334,7 @@ def _periods(step, k_start: int, k_end: int, m, mech, sens, inv, vdc: float, ts:
     cs = cstate[0]
     smp = samples[0]
     phi_ts, gain, md = speed_cache(m, mech, p.omega_m, ts)
-    dcache = dead_time_cache(m, md, inv, ts)
+    dcache = dead_time_cache(m, md, inv, ts, smp.t[1] if smp.n > 1 else -1.0)
     sp, speed_periods, speed_values, sstate, fw, loads = drive
     sst = sstate[0]
     outer = sp.enabled != 0 or fw.enabled != 0

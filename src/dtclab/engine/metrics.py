@@ -207,8 +207,15 @@ def metrics_from_samples(t: np.ndarray, w: np.ndarray, torque: np.ndarray, torqu
     """
     omega1 = mean_angular_speed(t, psi_s, w, phase_stride)
     flux_ref = np.asarray(flux_ref, dtype=np.float64).reshape(-1)
-    (t_mean, ref_mean, var_t, mse_t, f_mean, mse_f, mean_i2, i1, mse_r) = window_moments(
-        t, w, torque, torque_ref, i_s, np.abs(psi_s) if flux is None else flux, flux_ref, omega1)
+    moments = window_moments(t, w, torque, torque_ref, i_s, np.abs(psi_s) if flux is None else flux, flux_ref, omega1)
+    return _metric_table(omega1, moments, commutations, window, switching_energy_j, conduction_energy_j)
+
+
+def _metric_table(omega1: float, moments: tuple, commutations: int, window: float,
+                  switching_energy_j: "float | None", conduction_energy_j: "float | None") -> dict:
+    """The metric table from ω₁ [rad/s], :func:`window_moments`' tuple, the commutations and
+    energies [J] in a window [s] (:func:`metrics_from_samples`)."""
+    (t_mean, ref_mean, var_t, mse_t, f_mean, mse_f, mean_i2, i1, mse_r) = moments
     ripple = math.sqrt(mse_r)
     switching = None if switching_energy_j is None else switching_energy_j / window
     conduction = None if conduction_energy_j is None else conduction_energy_j / window
@@ -243,6 +250,27 @@ def reference_at(ref_times, ref_values, t):
     return out
 
 
+@numba.njit(cache=True)
+def window_integrals(m, seg, t_a: float, t_b: float, gx, gw, ref_times, ref_values, flux_times, flux_values,
+                     losses):
+    """Everything :func:`compute_metrics` integrates over ``[t_a, t_b]``, in one compiled call: the
+    quadrature nodes (:func:`~dtclab.engine.trajectory.gauss_nodes`), ω₁ (:func:`mean_angular_speed`,
+    one phase sample per sub-interval), the moments (:func:`window_moments`) against the torque
+    reference and ψ* at the nodes (:func:`reference_at`; ``flux_times`` empty: ψ* is
+    ``flux_values[0]`` throughout) and the inverter's commutations, switching and conduction energy
+    from the device model ``losses`` (:func:`~dtclab.model.losses.inverter_losses`).
+
+    Returns ``(ω₁, moments, commutations, switching energy [J], conduction energy [J])``.
+    """
+    t, w, psi_s, flux, torque, i_s = gauss_nodes(m, seg, t_a, t_b, gx, gw)
+    omega1 = mean_angular_speed(t, psi_s, w, gx.shape[0])
+    t_ref = reference_at(ref_times, ref_values, t)
+    f_ref = flux_values if flux_times.shape[0] == 0 else reference_at(flux_times, flux_values, t)
+    moments = window_moments(t, w, torque, t_ref, i_s, flux, f_ref, omega1)
+    comm, e_switching, e_conduction = inverter_losses(m, seg, t_a, t_b, w, i_s, losses)
+    return omega1, moments, comm, e_switching, e_conduction
+
+
 def compute_metrics(m, seg: np.ndarray, t_a: float, t_b: float, flux_ref, ref_times: np.ndarray,
                     ref_values: np.ndarray, losses: LossModel) -> dict:
     """All metrics of the module table over ``[t_a, t_b]`` of a recorded run.
@@ -268,14 +296,17 @@ def compute_metrics(m, seg: np.ndarray, t_a: float, t_b: float, flux_ref, ref_ti
         raise DtclabRunError(f"the metrics window [{t_a:g}, {t_b:g}] s needs {n:.3g} quadrature nodes (the electrical "
                              f"speed reaches {fastest:.4g} rad/s); allowed: at most {MAX_QUADRATURE_NODES:.0e} — raise "
                              "operation.settle to shorten the window, or lower the speed")
-    t, w, psi_s, flux, torque, i_s = gauss_nodes(m, seg, t_a, t_b, GAUSS_X, GAUSS_W)
-    t_ref = reference_at(ref_times, ref_values, t)
     if isinstance(flux_ref, tuple):
-        flux_ref = reference_at(np.asarray(flux_ref[0], dtype=np.float64), np.asarray(flux_ref[1], dtype=np.float64), t)
-    comm, e_switching, e_conduction = inverter_losses(m, seg, t_a, t_b, w, i_s, losses)
-    # one phase sample per sub-interval (they are at most about 0.25 rad of rotation long)
-    return metrics_from_samples(t, w, torque, t_ref, i_s, psi_s, flux_ref, comm, t_b - t_a, GAUSS_X.size, flux,
-                                e_switching, e_conduction)
+        flux_times, flux_values = (np.asarray(x, dtype=np.float64) for x in flux_ref)
+    else:
+        flux_times, flux_values = _NO_TIMES, np.full(1, float(flux_ref))
+    omega1, moments, comm, e_switching, e_conduction = window_integrals(
+        m, seg, t_a, t_b, GAUSS_X, GAUSS_W, np.asarray(ref_times, dtype=np.float64),
+        np.asarray(ref_values, dtype=np.float64), flux_times, flux_values, losses)
+    return _metric_table(omega1, moments, comm, t_b - t_a, e_switching, e_conduction)
+
+
+_NO_TIMES = np.zeros(0)
 
 
 def speed_rms_error(seg: np.ndarray, pp: float, t_a: float, t_b: float, ref_times: np.ndarray,

@@ -30,7 +30,7 @@ from ..model.propagation import (
     transition_from,
 )
 
-GAUSS_POINTS = 3
+GAUSS_POINTS = 3  # equally spaced nodes (−ξ, 0, ξ): gauss_nodes steps from one to the next
 _X, _W = np.polynomial.legendre.leggauss(GAUSS_POINTS)
 GAUSS_X = np.ascontiguousarray(_X)
 GAUSS_W = np.ascontiguousarray(_W)
@@ -113,7 +113,7 @@ def gauss_nodes(m, seg, t_a: float, t_b: float, gx, gw):
     fl = np.empty(count * nq)
     tq = np.empty(count * nq)
     cur = np.empty(count * nq, np.complex128)
-    phis = np.empty((_SLOTS, nq, 4), np.complex128)
+    phis = np.empty((_SLOTS, 2, 4), np.complex128)  # Φ(τ_0) and the node-to-node Φ(ξh/2)
     key_off = np.full(_SLOTS, np.nan)
     key_len = np.full(_SLOTS, np.nan)
     victim = 0
@@ -151,17 +151,27 @@ def gauss_nodes(m, seg, t_a: float, t_b: float, gx, gw):
             if c < 0:
                 c = victim
                 victim = (victim + 1) % _SLOTS
-                for j in range(nq):
-                    p = transition_from(m, md, off + 0.5 * h * (gx[j] + 1.0))
-                    phis[c, j, 0] = p[0]
-                    phis[c, j, 1] = p[1]
-                    phis[c, j, 2] = p[2]
-                    phis[c, j, 3] = p[3]
+                # Φ at the first node, and Φ(ξh/2) from node to node: Φ(τ_{j+1}) = Φ(ξh/2) Φ(τ_j)
+                # (two exponentials instead of three; the nodes are equally spaced)
+                p = transition_from(m, md, off + 0.5 * h * (gx[0] + 1.0))
+                phis[c, 0, 0] = p[0]
+                phis[c, 0, 1] = p[1]
+                phis[c, 0, 2] = p[2]
+                phis[c, 0, 3] = p[3]
+                p = transition_from(m, md, 0.5 * h * (gx[1] - gx[0]))
+                phis[c, 1, 0] = p[0]
+                phis[c, 1, 1] = p[1]
+                phis[c, 1, 2] = p[2]
+                phis[c, 1, 3] = p[3]
                 key_off[c] = off
                 key_len[c] = h
+            d_s = phis[c, 0, 0] * es + phis[c, 0, 1] * er  # the deviation from x_eq at the first node
+            d_r = phis[c, 0, 2] * es + phis[c, 0, 3] * er
             for j in range(nq):
-                x_s = eq_s + phis[c, j, 0] * es + phis[c, j, 1] * er
-                x_r = eq_r + phis[c, j, 2] * es + phis[c, j, 3] * er
+                if j > 0:
+                    d_s, d_r = (phis[c, 1, 0] * d_s + phis[c, 1, 1] * d_r, phis[c, 1, 2] * d_s + phis[c, 1, 3] * d_r)
+                x_s = eq_s + d_s
+                x_r = eq_r + d_r
                 ps[q] = x_s
                 fl[q] = abs(x_s)
                 tq[q] = torque(m, x_s, x_r)

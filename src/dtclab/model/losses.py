@@ -215,8 +215,10 @@ def conduction_energy(w, i_s, v_th: float, r_on: float) -> float:
     [s], stator current ``i_s`` [A] at the nodes). ``R_on·i_x²`` is the Gauss sum; ``|i_x|`` the
     exact integral of ``|p|``, ``p`` the quadratic through the sub-interval's three values of
     ``i_x`` — the Gauss sum where ``i_x`` keeps its sign, and resolving the kink where it crosses
-    zero."""
+    zero. An ideal inverter (both 0) conducts without loss: 0 without visiting the nodes."""
     e = 0.0
+    if v_th == 0.0 and r_on == 0.0:
+        return e
     for s in range(w.shape[0] // 3):
         q = 3 * s
         half = 0.5 * (w[q] + w[q + 1] + w[q + 2])  # h/2: the weights are 5/9, 8/9, 5/9 of it
@@ -232,6 +234,7 @@ def conduction_energy(w, i_s, v_th: float, r_on: float) -> float:
     return e
 
 
+@numba.njit(cache=True)
 def inverter_losses(m, seg, t_a: float, t_b: float, w, i_s, model: LossModel) -> tuple:
     """The inverter's losses over the window ``[t_a, t_b]`` [s] of a recorded run (module docstring).
 
@@ -243,6 +246,7 @@ def inverter_losses(m, seg, t_a: float, t_b: float, w, i_s, model: LossModel) ->
         The window's quadrature weights [s] and the stator current at the nodes [A]: 3-point
         Gauss–Legendre, sub-interval by sub-interval (:func:`dtclab.engine.trajectory.gauss_nodes`).
     model : LossModel
+        (a named tuple: compiled callers pass it as it is)
 
     Returns
     -------
