@@ -34,13 +34,15 @@ from dtclab.common.records import CONTROLLER_STATE_DTYPE
 from dtclab.control.builtin import control_params
 from dtclab.control.params import PLAN_SEGMENTS
 from dtclab.control.prediction import plan_forced_response, refresh_speed
-from dtclab.engine.loop import dead_time_cache, run_builtin
+from dtclab.engine.loop import dead_time_cache, length_transition, run_builtin
 from dtclab.engine.metrics import compute_metrics
 from dtclab.engine.simulation import _given_references, _Run, loss_model
 from dtclab.engine.trajectory import GAUSS_W, GAUSS_X, gauss_nodes
 from dtclab.input.sweepspec import point_scenario
 from dtclab.model.losses import inverter_losses
 from dtclab.model.propagation import equilibrium_gain, modes, step, transition_from
+
+from bench_points import _best  # noqa: E402 - the benchmarks' directory is on the path when run as a script
 
 KINDS = (("conventional", {}), ("predictive", {}), ("kang_sul", {}), ("shyu", {}), ("svm", {}),
          ("deadbeat", {}), ("mptc", {}), ("mptc N=2", {"control.horizon": 2}))
@@ -61,19 +63,7 @@ def replay(m, seg, ts, inv, split):
     ps = seg[0].psi_s
     pr = seg[0].psi_r
     for i in range(seg.shape[0]):
-        h = seg[i].dt
-        if h == ts:
-            phi = phi_ts
-        elif h == dc[0]:
-            phi = dc[1]
-        elif h == dc[2]:
-            phi = dc[3]
-        elif h == dc[4]:
-            phi = dc[5]
-        elif h == dc[6]:
-            phi = dc[7]
-        else:
-            phi = transition_from(m, md, h)
+        phi = length_transition(m, md, seg[i].dt, ts, phi_ts, dc)
         ps, pr = step(ps, pr, seg[i].u, phi, gain)
     return ps, pr
 
@@ -88,16 +78,6 @@ def predict_all(cp, cstate, plans, vdc, omega_e):
         s, r = plan_forced_response(cp, cs, plans[k], vdc)
         acc += s + r
     return acc
-
-
-def _best(fn, repeat: int) -> float:
-    fn()
-    best = float("inf")
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
 
 
 def profile(label: str, over: dict, repeat: int) -> dict:

@@ -55,6 +55,23 @@ def _record(p, seg, t0: float, h: float, state: int, u: complex, vdc: float, ome
 
 
 @numba.njit(cache=True, inline="always")
+def length_transition(m, md, h: float, ts: float, phi_ts, dcache):
+    """Φ(h) at the speed of ``md``: Φ(Ts) ``phi_ts`` or one of the lengths of ``dcache``
+    (:func:`dead_time_cache`) when ``h`` [s] is one of them, else evaluated."""
+    if h == ts:
+        return phi_ts
+    if h == dcache[0]:
+        return dcache[1]
+    if h == dcache[2]:
+        return dcache[3]
+    if h == dcache[4]:
+        return dcache[5]
+    if h == dcache[6]:
+        return dcache[7]
+    return transition_from(m, md, h)
+
+
+@numba.njit(cache=True, inline="always")
 def _advance(m, mech, p, seg, t0: float, h: float, state: int, u: complex, vdc: float, ts: float, phi_ts, gain, md,
              dcache) -> None:
     """Propagate the plant state ``p`` over [t0, t0 + h) under the voltage ``u`` (commanded ``state``)
@@ -64,19 +81,7 @@ def _advance(m, mech, p, seg, t0: float, h: float, state: int, u: complex, vdc: 
     if mech.enabled:
         _advance_shaft(m, mech, p, seg, t0, h, state, u, vdc, ts)
         return
-    if h == ts:
-        phi = phi_ts
-    elif h == dcache[0]:
-        phi = dcache[1]
-    elif h == dcache[2]:
-        phi = dcache[3]
-    elif h == dcache[4]:
-        phi = dcache[5]
-    elif h == dcache[6]:
-        phi = dcache[7]
-    else:
-        phi = transition_from(m, md, h)
-    new_s, new_r = step(p.psi_s, p.psi_r, u, phi, gain)
+    new_s, new_r = step(p.psi_s, p.psi_r, u, length_transition(m, md, h, ts, phi_ts, dcache), gain)
     _record(p, seg, t0, h, state, u, vdc, mech.pp * p.omega_m, new_s, new_r)
 
 
