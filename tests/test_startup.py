@@ -85,8 +85,107 @@ def test_magnetize_is_validated():
         dtclab.load_scenario(None, {"operation.magnetize": 0.05})  # needs initial = zero
     with pytest.raises(dtclab.DtclabInputError, match="operation.magnetize"):
         dtclab.load_scenario(None, {"operation.magnetize": 0.5, "operation.initial": "zero"})
-    with pytest.raises(dtclab.DtclabInputError, match="control.estimator_init"):
+    with pytest.raises(dtclab.DtclabInputError, match="control.estimator_init: must be one of 'true' or 'zero'"):
         dtclab.load_scenario(None, {"control.estimator_init": "half"})
+    # the metrics window may not include the pre-magnetisation: settle >= magnetize (equal is allowed)
+    with pytest.raises(dtclab.DtclabInputError, match=r"operation.settle: must be >= operation.magnetize = 0.15 s"):
+        dtclab.load_scenario(None, {"operation.magnetize": 0.15, "operation.initial": "zero", "operation.settle": 0.1})
+    assert dtclab.load_scenario(None, {"operation.magnetize": 0.1, "operation.initial": "zero",
+                                       "operation.settle": 0.1}).operation.settle == 0.1
+
+
+def test_estimator_init_reads_a_toml_boolean(tmp_path):
+    """``estimator_init = true`` (TOML, ``--set``) is the string it spells; ``false`` is "zero"."""
+    from dtclab.input.scenario import parse_override
+
+    for raw, expected in (("true", "true"), ("false", "zero"), ("zero", "zero"), ('"true"', "true")):
+        key, value = parse_override(f"control.estimator_init={raw}")
+        assert dtclab.load_scenario(None, {key: value}).control.estimator_init == expected, raw
+    path = tmp_path / "s.toml"
+    path.write_text("[control]\nestimator_init = true\n", encoding="utf-8")
+    sc = dtclab.load_scenario(path)
+    assert sc.control.estimator_init == "true"
+    assert 'estimator_init = "true"' in sc.to_toml()
+    with pytest.raises(dtclab.DtclabInputError, match="control.estimator_init"):
+        dtclab.load_scenario(None, {"control.estimator_init": 1})
+
+
+@pytest.mark.parametrize("delay", [0, 1])
+def test_the_hand_over_is_the_first_period_at_or_after_magnetize(delay):
+    """ts = 300 µs, magnetize = 3 ms: 3 ms / 300 µs is 10.000000000000002 and 10·300 µs is
+    0.0029999999999999996 in floating point; period 10 starts at 3 ms (input/timeline, 1e-6 Ts), so
+    plans 0…9 magnetise and plan 10 is the controller's. At standstill the magnetising torque is
+    exactly zero: with delay 0 the torque then rises inside period 10 (T* = 10 N·m is seen there)."""
+    from dtclab.control.builtin import control_params
+
+    ts = 300e-6
+    res = start("conventional", magnetize=0.003, **{"control.ts": ts, "control.delay": delay,
+                                                    "operation.duration": 0.006, "operation.settle": 0.003,
+                                                    "operation.torque_ref": 10.0, "operation.mechanics": False})
+    assert control_params(res.scenario).magnetize_periods == 10
+    assert np.all(res.log["torque_ref"][:10] == 0.0)
+    assert res.log["torque_ref"][10] == 10.0
+    t = np.linspace(0.0, 10 * ts, 3001)[:-1]
+    assert np.max(np.abs(res.torque_at(t))) <= 1e-9 * res.plant.T_nom
+    if delay == 0:
+        inside = np.linspace(10 * ts, 11 * ts, 301)[1:-1]
+        assert np.max(np.abs(res.torque_at(inside))) > 0.1
+        assert res.log["torque_cmp"][10] == 1  # the torque comparator's decision, T* = 10 > T̂ = 0
+
+
+@pytest.mark.parametrize("speed, delay", [(700.0, 1), (-1300.0, 1), (1300.0, 0)])
+def test_magnetising_a_turning_rotor_turns_the_flux_with_it(speed, delay):
+    """On a turning rotor the magnetising flux turns at the measured electrical speed ω_e: in the
+    rotor's frame it is a DC flux, the rotor flux follows parallel to it (slip zero) and the mean
+    torque is zero — the T-equivalent circuit's zero-slip steady state, ψ_r = (Lm/Ls) ψ_s and T = 0.
+    (A flux held on a fixed axis brakes the rotor instead: −61 N·m mean at 1300 rpm, 120 A.)
+    Measured here: |mean T| ≤ 0.047 N·m (asserted 0.5), the flux's speed within 4.6e-4 of ω_e
+    (asserted 5e-3), the rotor flux within 0.64 % of (Lm/Ls)|ψ_s| (asserted 3 %); the torque's
+    hysteresis ripple stays within ±13.5 N·m (asserted 0.45·T_nom = 15.75 N·m)."""
+    res = start("shyu", **{"operation.speed_rpm": speed, "control.delay": delay, "operation.mechanics": False,
+                           "operation.duration": 0.12, "operation.settle": 0.1})
+    p = res.plant
+    t = np.linspace(0.0, MAG, 200001)[:-1]
+    T = res.torque_at(t)
+    ps, pr = res.state_at(t)
+    assert abs(T.mean()) <= 0.5
+    assert np.max(np.abs(T)) <= 0.45 * p.T_nom
+    hold = t >= 0.06
+    omega = np.polyfit(t[hold], np.unwrap(np.angle(ps[hold])), 1)[0]
+    assert omega == pytest.approx(p.pp * speed * math.pi / 30.0, rel=5e-3)
+    last = t >= 0.09
+    assert np.abs(pr[last]).mean() == pytest.approx(p.Lm / p.Ls * np.abs(ps[last]).mean(), rel=0.03)
+    assert np.abs(ps[last]).mean() == pytest.approx(res.scenario.flux_ref, abs=2 * res.scenario.control.flux_band)
+
+
+@pytest.mark.parametrize("speed, delay", [(0.0, 1), (0.0, 0), (700.0, 1)])
+def test_mptc_counts_commutations_from_the_state_the_magnetising_plans_left(speed, delay):
+    """MPTC's switching-state memory (``cs.sw_state``, what its first commutation count starts from)
+    after every magnetising decision is the state the inverter is in at the end of that plan."""
+    from dtclab.common.records import CONTROLLER_STATE_DTYPE
+    from dtclab.control.builtin import control_params
+    from dtclab.engine.loop import run_builtin
+    from dtclab.engine.simulation import _Run
+    from dtclab.model.inverter import resolve_state
+
+    sc = dtclab.load_scenario(None, {"control.kind": "mptc", "control.switching_weight": 0.01, "control.delay": delay,
+                                     "operation.speed_rpm": speed, "operation.initial": "zero",
+                                     "control.estimator_init": "zero", "operation.magnetize": 0.02,
+                                     "operation.duration": 0.03, "operation.settle": 0.02, "output.dt": 0.0}).resolved()
+    run = _Run(sc, 1, log_written=True)
+    cs = np.zeros(1, CONTROLLER_STATE_DTYPE)
+    cp = control_params(run.sc, run.psi_hat0)
+    changes = 0
+    previous = 0
+    for k in range(cp.magnetize_periods - delay):  # every magnetising decision (it issued plan k + delay)
+        run_builtin(k, k + 1, run.m, run.mech, run.sens, run.inv, run.vdc, run.ts, run.delay, run.ref_periods,
+                    run.ref_values, cp, cs, run.samples, run.plans, run.pst, run.seg, run.log, run.drive)
+        in_force = int(run.pst[0]["switch_state"])
+        ends_in = in_force if delay == 0 else resolve_state(int(run.plans[k + 1]["vec"][0]), in_force)
+        assert cs[0]["sw_state"] == ends_in, k
+        changes += ends_in != previous
+        previous = ends_in
+    assert changes > 10
 
 
 @pytest.mark.parametrize("kind", ["kang_sul", "shyu", "svm", "deadbeat", "mptc"])

@@ -63,6 +63,7 @@ def control_params(scenario, psi_hat0: complex = 0j) -> ControlParams:
         dead_time=float(scenario.inverter.dead_time),
         v_th=float(scenario.inverter.threshold_voltage),
         magnetize=float(scenario.operation.magnetize),
+        magnetize_periods=int(scenario.magnetize_periods),
     )
 
 

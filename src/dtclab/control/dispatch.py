@@ -17,8 +17,8 @@ from .svm import svm_step
 @numba.njit(cache=True, inline="always")
 def controller_step(cp, cs, k: int, torque_ref: float, smp, vdc: float, omega_m: float,
                     plan_prev, plan_cur, plan_out, log_row) -> None:
-    """Run period k's decision of the built-in controller ``cp.kind`` (or, for a period that starts
-    within ``cp.magnetize``, of the pre-magnetisation, :mod:`dtclab.control.magnetize`).
+    """Run period k's decision of the built-in controller ``cp.kind`` (or, for a plan of a period
+    before ``cp.magnetize_periods``, of the pre-magnetisation, :mod:`dtclab.control.magnetize`).
 
     Every built-in controller is a function of exactly these arguments — the interface a compiled
     user controller implements too (:mod:`dtclab.control.compiled`); the engine calls the built-ins
@@ -45,7 +45,7 @@ def controller_step(cp, cs, k: int, torque_ref: float, smp, vdc: float, omega_m:
     log_row : record (LOG_DTYPE)
         Period k's log row, written here.
     """
-    if (k + cp.delay) * cp.ts < cp.magnetize:
+    if k + cp.delay < cp.magnetize_periods:
         magnetize_step(cp, cs, k, smp, vdc, omega_m, plan_prev, plan_cur, plan_out, log_row)
     elif cp.kind == CONVENTIONAL:
         conventional_step(cp, cs, k, torque_ref, smp, vdc, omega_m, plan_prev, plan_cur, plan_out, log_row)

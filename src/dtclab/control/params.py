@@ -99,7 +99,12 @@ class ControlParams(NamedTuple):
     dead_time, v_th : float
         The inverter's dead time [s] and threshold voltage [V] as the compensation assumes them.
     magnetize : float
-        Pre-magnetisation time [s] from t = 0 (:mod:`dtclab.control.magnetize`), 0 for none.
+        Pre-magnetisation time [s] from t = 0 (:mod:`dtclab.control.magnetize`), 0 for none: the
+        length of its flux ramp.
+    magnetize_periods : int
+        The periods that pre-magnetise: plans for periods ``k < magnetize_periods`` are magnetising
+        plans (the first period that starts at or after ``magnetize``, an integer so that the
+        hand-over is not decided by the rounding of ``k·Ts``; ``Scenario.magnetize_periods``).
     """
 
     kind: int
@@ -129,3 +134,4 @@ class ControlParams(NamedTuple):
     dead_time: float = 0.0
     v_th: float = 0.0
     magnetize: float = 0.0
+    magnetize_periods: int = 0

@@ -22,7 +22,7 @@ from typing import Any, Literal, Optional
 
 import numpy as np
 import tomli_w
-from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, ValidationError, field_validator, model_validator
 
 from ..common.errors import DtclabInputError
 from ..common.records import MAX_HORIZON, MAX_LOAD_STEPS
@@ -30,6 +30,7 @@ from ..model.losses import E_SW_DEFAULT
 from ..model.machine import MachineParams, machine_preset, preset_names, rpm_to_rad_s
 from ..model.machine import default_torque_pi
 from ..model.steady import steady_state
+from .timeline import first_period
 
 _CONFIG = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False, validate_default=True, frozen=True)
 
@@ -37,6 +38,8 @@ _CONFIG = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False, validate_
 MAX_PERIODS = 1_000_000
 #: Upper bound on dense-output points in one run.
 MAX_DENSE_POINTS = 5_000_000
+#: ``inverter.min_pulse`` must stay below this share of the control period [-].
+MIN_PULSE_SHARE = 0.25
 
 
 def _f(default: Any, unit: str, **constraints: Any) -> Any:
@@ -118,6 +121,18 @@ class ControlSection(BaseModel):
     torque_limit: Optional[float] = _f(None, "N·m", gt=0, le=1e7)
     field_weakening: bool = False
     field_weakening_margin: float = _f(0.9, "-", gt=0, le=1.2)
+
+    @field_validator("estimator_init", mode="before")
+    @classmethod
+    def _estimator_init_bool(cls, value: Any) -> Any:
+        """A TOML boolean (``estimator_init = true``, ``--set control.estimator_init=true``) reads as
+        the string it spells: ``true`` starts from the plant's true flux, ``false`` does not, i.e.
+        from zero."""
+        if value is True:
+            return "true"
+        if value is False:
+            return "zero"
+        return value
 
 
 class OperationSection(BaseModel):
@@ -283,6 +298,13 @@ class Scenario(BaseModel):
         return s if s is not None else self.operation.settle
 
     @property
+    def magnetize_periods(self) -> int:
+        """Periods of pre-magnetisation: the index of the first period that starts at or after
+        ``operation.magnetize`` (:func:`~dtclab.input.timeline.first_period`, within 1e-6 Ts), 0
+        without it."""
+        return first_period(self.operation.magnetize, self.control.ts) if self.operation.magnetize > 0.0 else 0
+
+    @property
     def n_periods(self) -> int:
         """Number of control periods simulated."""
         return int(math.ceil(self.operation.duration / self.control.ts - 1e-9))
@@ -326,9 +348,12 @@ def _check_cross(sc: Scenario) -> None:
         plant = sc.plant_machine()
         steady_state(plant, sc.flux_ref, op.torque_ref, plant.pp * rpm_to_rad_s(op.speed_rpm))
     inv = sc.inverter
-    for key, value in (("inverter.dead_time", inv.dead_time), ("inverter.min_pulse", inv.min_pulse)):
-        if value >= c.ts:
-            raise DtclabInputError(key, f"must be < control.ts = {c.ts} s, got {value}")
+    if inv.dead_time >= c.ts:
+        raise DtclabInputError("inverter.dead_time", f"must be < control.ts = {c.ts} s, got {inv.dead_time}")
+    if inv.min_pulse >= MIN_PULSE_SHARE * c.ts:
+        raise DtclabInputError("inverter.min_pulse", f"must be < control.ts/{1 / MIN_PULSE_SHARE:g} = "
+                               f"{MIN_PULSE_SHARE * c.ts:.6g} s (a gate driver's minimum pulse is a small fraction "
+                               f"of the period), got {inv.min_pulse}")
     if inv.threshold_voltage >= inv.vdc:
         raise DtclabInputError("inverter.threshold_voltage", f"must be < inverter.vdc = {inv.vdc} V, got {inv.threshold_voltage}")
     if op.magnetize >= op.duration:
@@ -337,6 +362,9 @@ def _check_cross(sc: Scenario) -> None:
         raise DtclabInputError("operation.magnetize", "pre-magnetisation starts from zero flux: needs operation.initial = 'zero'")
     if op.settle >= op.duration:
         raise DtclabInputError("operation.settle", f"must be < operation.duration = {op.duration} s, got {op.settle}")
+    if op.settle < op.magnetize:
+        raise DtclabInputError("operation.settle", f"must be >= operation.magnetize = {op.magnetize} s (the metrics "
+                               f"window must not include the pre-magnetisation), got {op.settle}")
     if sc.n_periods > MAX_PERIODS:
         raise DtclabInputError("operation.duration", f"gives {sc.n_periods} periods of {c.ts} s; allowed: at most {MAX_PERIODS} periods")
     if c.kind == "predictive" and c.delay != 1:
