@@ -293,41 +293,101 @@ def test_energy_balance_with_inverter_losses():
     assert abs(residual) <= 1e-10 * abs(e_dc), residual / e_dc
 
 
-def test_min_pulse_merges_short_commands_into_their_predecessor():
-    """A plan segment shorter than inverter.min_pulse is not commanded: the state in force before
-    it continues. The run equals one of the hand-merged plans without a minimum pulse, and the
-    dropped pulses cost no commutation."""
+def leg_intervals(res):
+    """Per leg, the lengths [s] of the intervals between two consecutive changes of its commanded
+    level in the executed segments."""
+    seg = res.segments
+    out = []
+    for x in range(3):
+        level = (seg["state"] >> (2 - x)) & 1
+        edges = seg["t"][np.flatnonzero(np.diff(level) != 0) + 1]
+        out.append(np.diff(edges))
+    return out
+
+
+def test_min_pulse_suppresses_short_leg_pulses():
+    """A leg's on or off interval shorter than inverter.min_pulse is suppressed (both its edges),
+    as a gate driver does; short space-vector segments whose legs all have long pulses are kept.
+    The run equals one of the hand-computed plans without a minimum pulse (TS = 100 µs,
+    min_pulse = 1 µs; states S_aS_bS_c)."""
     mp = 1e-6
-    short = 0.4e-6
+    us = 1e-6
+    short = 0.4 * us
     plans = [[(0, TS)],
-             [(1, 40e-6), (2, short), (0, TS - 40e-6 - short)],  # active pulse in a zero → dropped
-             [(0, short), (3, TS - 2 * short), (0, short)],  # both zero pieces dropped (3 continues)
-             [(3, TS)],
-             [(4, 50e-6), (0, short), (4, TS - 50e-6 - short)],  # a short zero notch in 4 → dropped
-             [(5, short), (0, TS - short)]]  # a short first pulse: the previous period's 4 continues
-    merged = [[(0, TS)],
-              [(1, 40e-6 + short), (0, TS - 40e-6 - short)],
-              [(0, short), (3, TS - short)],  # the leading zero is no change (000 in force): kept
-              [(3, TS)],
-              [(4, TS)],
-              [(4, short), (0, TS - short)]]
-    kw = {"operation.duration": 6 * TS, "operation.settle": 0.0, "control.delay": 0,
+             # DTC-SVM at low modulation, 000–100–110–111–110–100–000: segments of 0.6–0.8 µs, but
+             # the legs' pulses last 40, 38.4 and 37.2 µs → unchanged
+             [(0, 30 * us), (1, 0.8 * us), (2, 0.6 * us), (0, 37.2 * us), (2, 0.6 * us), (1, 0.8 * us), (0, 30 * us)],
+             [(0, 40 * us), (1, short), (0, TS - 40 * us - short)],  # leg a on for 0.4 µs → suppressed
+             [(3, TS)],  # 010
+             [(3, 50 * us), (0, short), (3, TS - 50 * us - short)],  # leg b off for 0.4 µs (000) → suppressed
+             # 011–001–000: legs b and c fall 0.4 µs apart, each pulse long → unchanged
+             [(4, 50 * us), (5, short), (0, TS - 50 * us - short)],
+             [(0, TS - short), (1, short)],  # leg a up 0.4 µs before the end: not started here …
+             [(1, TS)],  # … the next plan starts it (0.4 µs late)
+             # near the hexagon: 000 (0.3 µs) – 100 – 110 – 111 (0.3 µs) after 100: leg a's off-pulse
+             # across the period start (0.3 µs) is suppressed, leg c's rise 0.3 µs before the end not started
+             [(0, 0.3 * us), (1, 49.7 * us), (2, 49.7 * us), (0, 0.3 * us)],
+             # from 110: leg c on for 0.3 µs at the start (111) → suppressed; at the end → not started
+             [(0, 0.3 * us), (2, 99.4 * us), (0, 0.3 * us)]]
+    executed = [[(0, TS)],
+                plans[1],
+                [(0, TS)],
+                [(3, TS)],
+                [(3, TS)],
+                plans[5],
+                [(0, TS)],
+                [(1, TS)],
+                [(1, 50 * us), (2, 50 * us)],
+                [(2, TS)]]
+    n = len(plans)
+    kw = {"operation.duration": n * TS, "operation.settle": 0.0, "control.delay": 0,
           "inverter.dead_time": 0.0, "inverter.threshold_voltage": 0.0}
     a = dtclab.simulate(scenario(**kw, **{"inverter.min_pulse": mp}), controller=PlanReplay(plans, 0))
-    b = dtclab.simulate(scenario(**kw), controller=PlanReplay(merged, 0))
-    t = np.linspace(0, 6 * TS, 2401)
+    b = dtclab.simulate(scenario(**kw), controller=PlanReplay(executed, 0))
+    t = np.linspace(0, n * TS, 4001)
+    assert np.array_equal(a.segments["state"], b.segments["state"])
+    assert np.allclose(a.segments["t"], b.segments["t"], rtol=0, atol=1e-18)
     assert np.allclose(a.current_at(t), b.current_at(t), rtol=0, atol=1e-12)
     assert a.metrics["switching_frequency_hz"] == b.metrics["switching_frequency_hz"]
-    dur = np.diff(np.append(a.segments["t"], 6 * TS))
-    changes = np.flatnonzero(np.diff(a.segments["state"]) != 0) + 1
-    held = np.diff(np.append(a.segments["t"][changes], 6 * TS))
-    assert held.min() >= mp and dur.min() > 0
-    # the plans as executed (what the estimator integrates) are the merged ones
-    p2 = a.plans[2]
-    assert list(p2["vec"][: p2["n"]]) == [0, 3] and p2["dur"][0] == pytest.approx(short)
-    # without the minimum pulse the short pulses switch: 2 legs × 2 per short active pulse …
+    # every leg's executed pulse lasts at least min_pulse
+    assert min(iv.min() for iv in leg_intervals(a)) >= mp
+    # the plans as executed (what the estimator integrates) are the hand-computed ones
+    for k, plan in enumerate(executed):
+        p = a.plans[k]
+        assert list(p["vec"][: p["n"]]) == [v for v, _ in plan], k
+        assert np.allclose(p["dur"][: p["n"]], [d for _, d in plan], rtol=0, atol=1e-18), k
+    # without the minimum pulse the short pulses switch
     c = dtclab.simulate(scenario(**kw), controller=PlanReplay(plans, 0))
     assert c.metrics["switching_frequency_hz"] > a.metrics["switching_frequency_hz"]
+
+
+def test_min_pulse_leaves_no_short_leg_pulse_in_random_plans():
+    """Random multi-segment plans (1–6 segments, cuts microseconds apart and near the period end):
+    with min_pulse = 3 µs no leg's executed interval between two edges is shorter, where without
+    it hundreds are (measured over 400 periods: 0 of 1106 against 217 of 1550)."""
+    mp = 3e-6
+    plans = random_plans(400, 3e-6, np.random.default_rng(5))
+    kw = {"control.delay": 0, "operation.duration": 400 * TS, "operation.settle": 0.0,
+          "inverter.dead_time": 0.0, "inverter.threshold_voltage": 0.0}
+    res = dtclab.simulate(scenario(**kw, **{"inverter.min_pulse": mp}), controller=PlanReplay(plans, 0))
+    raw = dtclab.simulate(scenario(**kw), controller=PlanReplay(plans, 0))
+    assert min(iv.min() for iv in leg_intervals(res)) >= mp
+    assert sum(int((iv < mp).sum()) for iv in leg_intervals(raw)) > 100
+
+
+def test_min_pulse_leaves_an_svm_run_whose_legs_have_long_pulses_unchanged():
+    """DTC-SVM at 100 rpm: segments as short as 1.1 µs, every leg's pulse ≥ 59 µs. With
+    min_pulse = 2 µs the run is the run without it, segment for segment."""
+    kw = {"control.kind": "svm", "operation.speed_rpm": 100.0, "operation.duration": 0.02,
+          "operation.settle": 0.01, "inverter.dead_time": 0.0, "inverter.threshold_voltage": 0.0,
+          "control.ts": 133e-6}
+    ref = dtclab.simulate(scenario(**kw))
+    assert np.diff(ref.segments["t"]).min() < 2e-6  # short segments …
+    assert min(iv.min() for iv in leg_intervals(ref)) > 50e-6  # … long leg pulses
+    res = dtclab.simulate(scenario(**kw, **{"inverter.min_pulse": 2e-6}))
+    assert np.array_equal(res.segments["state"], ref.segments["state"])
+    assert np.array_equal(res.segments["t"], ref.segments["t"])
+    assert np.array_equal(res.segments["psi_s"], ref.segments["psi_s"])
 
 
 def test_python_loop_gets_the_same_inverter_as_the_compiled_loop():
@@ -348,6 +408,9 @@ def test_inverter_keys_are_validated():
         scenario(**{"inverter.dead_time": 2e-4, "control.ts": 100e-6})
     with pytest.raises(dtclab.DtclabInputError, match="inverter.min_pulse"):
         scenario(**{"inverter.min_pulse": -1e-6})
+    with pytest.raises(dtclab.DtclabInputError, match=r"inverter.min_pulse: must be < control.ts/4 = 2.5e-05 s"):
+        scenario(**{"inverter.min_pulse": 25e-6})
+    assert scenario(**{"inverter.min_pulse": 24e-6}).inverter.min_pulse == 24e-6
     with pytest.raises(dtclab.DtclabInputError, match="inverter.threshold_voltage"):
         scenario(**{"inverter.threshold_voltage": 600.0})
     with pytest.raises(dtclab.DtclabInputError, match="inverter.on_resistance"):

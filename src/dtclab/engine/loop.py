@@ -10,8 +10,8 @@ switching state, speed), and the samples are handed to the controller:
 With a real inverter (:mod:`dtclab.model.converter`: dead time, threshold voltage) segments are
 also split at every inverter event — each command and each end of blanking — so the voltage is
 constant on every piece and propagation stays exact; each segment records the commanded state
-(commutation counts are those of the commands) and the voltage actually applied. Commands shorter
-than ``inverter.min_pulse`` are merged into their predecessor before the period runs
+(commutation counts are those of the commands) and the voltage actually applied. Leg pulses shorter
+than ``inverter.min_pulse`` are suppressed in the plan before the period runs
 (:mod:`dtclab.model.pulses`). With the ideal inverter the engine takes its original fast path.
 
 The recorded segments *are* the exact piecewise solution: dense output and metrics are evaluated

@@ -59,8 +59,8 @@ class Result:
     log : ndarray (LOG_DTYPE)
         One row per period: what the controller saw and decided.
     plans : ndarray (PLAN_DTYPE)
-        Plan k applied in period k as executed (commands shorter than ``inverter.min_pulse``
-        merged into their predecessor), one more record: the last decision.
+        Plan k applied in period k as executed (leg pulses shorter than ``inverter.min_pulse``
+        suppressed, :mod:`dtclab.model.pulses`), one more record: the last decision.
     metrics : dict
         The metrics of :mod:`dtclab.engine.metrics` (SI units; None where undefined).
     dense : Waveforms or None

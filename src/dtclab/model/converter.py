@@ -54,7 +54,8 @@ class InverterParams(NamedTuple):
     v_th : float
         Device threshold voltage [V], >= 0.
     min_pulse : float
-        Commands held shorter than this are dropped [s] (:mod:`dtclab.model.pulses`), 0 for none.
+        A leg's on or off interval shorter than this is suppressed [s] (:mod:`dtclab.model.pulses`),
+        0 for none.
     """
 
     events: int
