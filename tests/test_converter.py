@@ -390,6 +390,32 @@ def test_min_pulse_leaves_an_svm_run_whose_legs_have_long_pulses_unchanged():
     assert np.array_equal(res.segments["psi_s"], ref.segments["psi_s"])
 
 
+def test_dead_time_longer_than_the_leg_pulses_warns():
+    """DTC-SVM with a 20 µs dead time (Ts = 133 µs, 1300 rpm): a fifth of the leg changes come while
+    the leg is still blanked, which the per-change dead-time model (and its compensation) does not
+    describe: the run says so, with the share counted here leg by leg from the recorded commands.
+    At 3 µs no change comes that early: no warning."""
+    kw = {"control.kind": "svm", "control.ts": 133e-6, "operation.duration": 0.05, "operation.settle": 0.025,
+          "inverter.threshold_voltage": 0.0, "control.deadtime_compensation": True}
+    res = dtclab.simulate(scenario(**kw, **{"inverter.dead_time": 20e-6}))
+    last = [None, None, None]
+    changes = early = 0
+    prev = int(res.segments["state"][0])
+    for t, st in zip(res.segments["t"][1:], res.segments["state"][1:]):
+        for x in range(3):
+            if (int(st) ^ prev) >> (2 - x) & 1:
+                if t >= 0.025:
+                    changes += 1
+                    early += last[x] is not None and t - last[x] < 20e-6
+                last[x] = t
+        prev = int(st)
+    assert early > 0.1 * changes
+    warned = [w for w in res.metrics["warnings"] if w.startswith("inverter.dead_time = 2e-05 s")]
+    assert len(warned) == 1 and f"{early / changes:.1%} of the leg changes" in warned[0], (warned, early, changes)
+    ok = dtclab.simulate(scenario(**kw, **{"inverter.dead_time": 3e-6}))
+    assert not any("inverter.dead_time" in w for w in ok.metrics["warnings"])
+
+
 def test_python_loop_gets_the_same_inverter_as_the_compiled_loop():
     """A built-in controller driven through the plain-Python protocol sees the same inverter."""
     from dtclab.control.builtin import BuiltinController, control_params

@@ -20,7 +20,13 @@
     opposite sign — and by more than a tenth of T_nom (so that a T* near zero does not warn on a
     small absolute bias): ``|T̄ − T*| > max(|T*|/2, T_nom/10)``; the line says which
     (:data:`TORQUE_SHARE`, :data:`TORQUE_FLOOR`);
-  - the mean stator flux is off ψ* by more than 20 %.
+  - the mean stator flux is off ψ* by more than 20 %;
+  - with dead time, more than 1 % of the leg changes in the metrics window come while the leg is
+    still blanked — less than ``inverter.dead_time`` after its previous change
+    (:func:`blanking_warnings`, :data:`BLANKED_SHARE`): the leg's blanking restarts
+    (:mod:`dtclab.model.converter`), the applied volt-seconds are not ``t_d·Vdc·sign(i)`` per edge,
+    and ``control.deadtime_compensation``, which counts a full ``t_d`` per change, does not model it
+    (DTC-SVM at 20 µs on the 5.5 kW machine, 1300 rpm: 22 % of the changes).
 """
 
 from __future__ import annotations
@@ -41,6 +47,9 @@ FLUX_TOLERANCE = 0.2
 TORQUE_SHARE = 0.5
 #: … and by more than this share of the machine's nominal torque [-].
 TORQUE_FLOOR = 0.1
+#: Warn when more than this share of the leg changes in the metrics window come while the leg is
+#: still blanked [-].
+BLANKED_SHARE = 0.01
 
 
 def divergence_error(sc, p, k: int) -> DtclabRunError:
@@ -131,3 +140,30 @@ def operating_point_warnings(sc, plant, m, metrics: dict, flux_ref_mean: "float 
         out.append(f"mean stator flux {flux:.6g} Wb is far from ψ* = {psi:.6g} Wb (off by {abs(flux - psi) / psi:.0%}, more "
                    f"than {FLUX_TOLERANCE:.0%}): the drive does not hold its flux")
     return out
+
+
+def blanking_warnings(sc, seg: np.ndarray) -> list[str]:
+    """One line when dead time is a sizeable fraction of the legs' pulses (module doc): the share
+    of the leg changes at or after ``operation.settle`` that come less than ``inverter.dead_time``
+    after the same leg's previous change, from the recorded commanded states ``seg``."""
+    td = sc.inverter.dead_time
+    if td <= 0.0 or seg.size < 2:
+        return []
+    settle = sc.operation.settle
+    changes = blanked = 0
+    shortest = math.inf
+    for x in range(3):
+        level = (seg["state"] >> (2 - x)) & 1
+        edges = seg["t"][np.flatnonzero(np.diff(level) != 0) + 1]
+        inside = edges >= settle
+        changes += int(inside.sum())
+        gaps = np.diff(edges)[inside[1:]]
+        blanked += int((gaps < td).sum())
+        if gaps.size:
+            shortest = min(shortest, float(gaps.min()))
+    if changes == 0 or blanked <= BLANKED_SHARE * changes:
+        return []
+    return [f"inverter.dead_time = {td:g} s: {blanked / changes:.1%} of the leg changes after operation.settle come "
+            f"while the leg is still blanked (less than the dead time after its previous change; shortest "
+            f"{shortest:.3g} s): the applied volt-seconds are not those the dead-time model of each change gives, "
+            f"and control.deadtime_compensation (a full dead time per change) does not model them"]

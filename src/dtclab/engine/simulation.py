@@ -19,7 +19,7 @@ from ..control.fieldweakening import NO_FIELD_WEAKENING, field_weakening, scenar
 from ..control.speed import NO_SPEED_LOOP, speed_params, speed_reference
 from ..control.params import PLAN_SEGMENTS
 from ..control.protocol import Controller, Measurement, check_controller, check_plan
-from .health import divergence_error, first_bad_period, operating_point_warnings
+from .health import blanking_warnings, divergence_error, first_bad_period, operating_point_warnings
 from .loop import (RUNAWAY, dead_time_cache, execute_period_at, plant_state_ok_at, references_at, run_builtin, run_user,
                    speed_cache, take_samples_at)
 from ..common.errors import DtclabInputError
@@ -320,7 +320,8 @@ def simulate(scenario: "Scenario | dict | str | None" = None, controller: Option
     if run.drive[4].enabled:
         inside = (run.log["t_apply"] >= op.settle) & (run.log["t_apply"] < op.duration)
         flux_ref_mean = float(run.log["flux_ref"][inside].mean()) if inside.any() else None
-    metrics["warnings"] = operating_point_warnings(sc, run.plant, run.m, metrics, flux_ref_mean)
+    metrics["warnings"] = (operating_point_warnings(sc, run.plant, run.m, metrics, flux_ref_mean)
+                           + blanking_warnings(sc, seg))
     metrics["warnings"] = ignored_keys(sc, controller is not None) + metrics["warnings"]
     dense = None
     if sc.output.dt > 0:
