@@ -224,3 +224,39 @@ def test_hand_over_from_the_magnetising_plans_to_a_model_controller(kind):
             assert cs[0]["sw_state"] == applied, k
             active += applied not in (0, 7)
         assert active > 10
+
+
+def _readme_start_up_command():
+    """The ``--set`` pairs of the README's start-up command (section "Start-up from standstill")."""
+    import shlex
+    from pathlib import Path
+
+    from dtclab.input.scenario import parse_override
+
+    text = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
+    section = text[text.index("### Start-up from standstill"):]
+    section = section[: section.index("\n### ")]
+    block = section[section.index("```bash") + len("```bash"):]
+    block = block[: block.index("```")]
+    args = shlex.split(block.replace("\\\n", " "))
+    assert args[:2] == ["dtclab", "run"]
+    return dict(parse_override(args[i + 1]) for i, a in enumerate(args) if a == "--set"), section
+
+
+def test_the_readme_start_up_command_holds_its_torque():
+    """The README's start-up command (dead time and drops, compensated) holds T* = 17.5 N·m after
+    the pre-magnetisation without a warning (measured 17.445 N·m, −0.3 %: asserted within 3 %;
+    δ 4.9 %), and the README states its numbers and those of the same run without the compensation
+    (the voltage model drifts: 9.24 N·m, δ 69 %)."""
+    sets, section = _readme_start_up_command()
+    assert sets["control.deadtime_compensation"] is True and sets["inverter.dead_time"] > 0
+    res = dtclab.simulate(dtclab.load_scenario(None, sets))
+    m = res.metrics
+    assert m["torque_mean"] == pytest.approx(sets["operation.torque_ref"], rel=0.03)
+    assert m["ripple_factor"] < 0.1 and m["warnings"] == []
+    raw = dtclab.simulate(dtclab.load_scenario(None, {**sets, "control.deadtime_compensation": False})).metrics
+    assert raw["torque_mean"] < 0.7 * sets["operation.torque_ref"] and raw["ripple_factor"] > 0.5
+    for stated in (f"holds {m['torque_mean']:.2f} N·m", f"δ {100 * m['ripple_factor']:.1f} %",
+                   f"{res.final_speed * 30 / math.pi:.0f} rpm at 0.3 s", f"{raw['torque_mean']:.2f} N·m with δ "
+                   f"{100 * raw['ripple_factor']:.0f} %"):
+        assert stated in section.replace("\n", " "), stated
