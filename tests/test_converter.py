@@ -118,17 +118,18 @@ def test_dead_time_and_threshold_match_solve_ivp(delay, samples, r_on):
     ours = res.current_at(t)
     theirs = evaluate(pieces, t)
     err = np.max(np.abs(ours - theirs)) / np.max(np.abs(theirs))
-    assert err <= 1e-8, err  # the issue's bound; measured 1e-13 (solve_ivp's rtol 1e-12)
+    # (the issue asks for 1e-8; measured 9.7e-14 and 7.8e-14: solve_ivp's rtol 1e-12)
+    assert err <= 1e-12, err
     # the applied voltage of every segment is the reference legs' voltage on that piece
     seg = res.segments
     starts = np.array([p[0] for p in pieces])
     k = np.searchsorted(starts, seg["t"] + 1e-12, side="right") - 1
     u_ref = np.array([pieces[i][2] for i in k])
-    assert np.max(np.abs(seg["u"] - u_ref)) <= 1e-9 * sc.inverter.vdc
+    assert np.max(np.abs(seg["u"] - u_ref)) <= 4e-15 * sc.inverter.vdc  # measured 3.8e-16·Vdc (rounding)
     # the controller measured the current at its sample instants (also inside blanking intervals)
     t_s = np.concatenate([ts for ts, _ in replay_ctl.seen])
     i_meas = np.concatenate([i for _, i in replay_ctl.seen])
-    assert np.max(np.abs(i_meas - evaluate(pieces, t_s))) <= 1e-8 * np.max(np.abs(theirs))
+    assert np.max(np.abs(i_meas - evaluate(pieces, t_s))) <= 1e-12 * np.max(np.abs(theirs))  # measured 9.3e-14
     # coverage: the cases the plans were made to provoke did occur
     changes = [(t_c, st ^ prev) for (t_c, st), (_, prev) in zip(commands[1:], commands) if st != prev]
     offsets = [t_c - math.floor(t_c / TS + 1e-9) * TS for t_c, _ in changes]
@@ -154,7 +155,7 @@ def test_builtin_controller_gets_the_same_inverter():
     pieces = reference_current(res, commands_of(plans, 50e-6))
     t = np.arange(0, 0.01, 1e-6)
     err = np.max(np.abs(res.current_at(t) - evaluate(pieces, t))) / np.max(np.abs(res.current_at(t)))
-    assert err <= 1e-8, err
+    assert err <= 2e-12, err  # measured 1.6e-13 (solve_ivp's rtol 1e-12)
     # commutation counts stay those of the commands: an end of blanking adds a segment, no switching
     states = res.segments["state"]
     cmd = [st for _, st in commands_of(plans, 50e-6)]
@@ -289,8 +290,8 @@ def test_energy_balance_with_inverter_losses():
     d_mag = magnetic_energy(machine, ps1[0], pr1[0]) - magnetic_energy(machine, ps0[0], pr0[0])
     residual = e_dc - e_dev - e_cu - e_mech - d_mag
     assert e_dev > 1e-3 * e_dc  # the device losses are not negligible here
-    # (issue #11 asks for 1e-6; measured 2e-14)
-    assert abs(residual) <= 1e-10 * abs(e_dc), residual / e_dc
+    # (issue #11 asks for 1e-6; measured 2.0e-14)
+    assert abs(residual) <= 2e-13 * abs(e_dc), residual / e_dc
 
 
 def leg_intervals(res):

@@ -56,14 +56,21 @@ def test_premagnetisation_from_standstill(kind):
     assert abs(pr[-1]) == pytest.approx(p.Lm / p.Ls * abs(ps[-1]), rel=0.03)
     # the estimator, started from zero like the plant, knows the flux
     ps_log, _ = res.state_at(log["t"])
-    assert np.max(np.abs(log["flux_est"] - np.abs(ps_log))) < 1e-3
+    assert np.max(np.abs(log["flux_est"] - np.abs(ps_log))) < 1e-5  # measured 1.05e-6 Wb
     # then the torque: the shaft accelerates from standstill
     after = np.linspace(MAG + 0.02, 0.3, 20000)
     if kind == "shyu":  # deadbeat duty ratio: mean torque on T* (measured 0.016 %)
         assert res.torque_at(after).mean() == pytest.approx(T_REF, rel=2e-3)
-    else:  # hysteresis at a one-period delay: above T*, inside the band's reach
-        assert T_REF < res.torque_at(after).mean() < T_REF + 4 * res.scenario.control.torque_band
-    assert res.final_speed > 50.0
+    else:  # hysteresis at a one-period delay: each active period overshoots the band's upper edge
+        band = res.scenario.control.torque_band
+        assert T_REF + band < res.torque_at(after).mean() < T_REF + 3 * band  # measured T* + 2.61 band
+    # the shaft from standstill follows Newton's law on the run's own torque (no load):
+    # ω(T) = ∫ e^{−B(T−τ)/J} T_e(τ) dτ / J; the engine advances the speed with the trapezoid of T_e over
+    # each segment (model/mechanics.py, O(h³) locally): measured 3.2e-4 (conventional), 2.6e-4 (shyu)
+    tt = np.linspace(0.0, 0.3, 300001)
+    newton = np.trapezoid(np.exp(-p.B * (0.3 - tt) / p.J) * res.torque_at(tt), tt) / p.J
+    assert res.final_speed == pytest.approx(newton, rel=1e-3)
+    assert res.final_speed > 100.0  # (it did accelerate: 135 and 115 rad/s)
 
 
 def test_without_magnetisation_the_flux_step_draws_psi_over_sigma_ls():
