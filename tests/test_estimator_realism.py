@@ -95,6 +95,46 @@ def test_compensation_predicts_the_dead_time_volt_seconds(kind, agree, total):
     assert abs(expected.sum() - actual.sum()) <= total * np.abs(actual).sum()
 
 
+def _phase_signs(i):
+    """sign(i_a), sign(i_b), sign(i_c) of stator current space vectors (last axis: the phases)."""
+    return np.sign(np.stack([i.real, (i * np.exp(-2j * np.pi / 3)).real, (i * np.exp(2j * np.pi / 3)).real], axis=-1))
+
+
+@pytest.mark.parametrize("kind, total", [("conventional", 1e-2), ("shyu", 1e-2), ("svm", 2e-3)])
+def test_compensation_predicts_the_threshold_volt_seconds(kind, total):
+    """Threshold voltage only (1.5 V): the compensation's expected error per period,
+    −2/3 v_th Σ a^x ∫ sign(i_x) dt on the straight line between the two samples, against the
+    engine's applied − commanded volt-seconds (signs taken at every inverter event and held). In
+    a period where no phase current changes sign — at its ends and at every event in it, from the
+    exact solution — both are −2/3 v_th Ts Σ a^x sign(i_x): equal to rounding (measured ≤ 5.4e-14
+    of v_th·Ts, asserted 5e-13). Where one does, the straight line and the held signs differ
+    (measured up to 1.9 v_th·Ts in a period); over the run the totals agree within 0.39 %
+    (conventional), 0.42 % (Shyu), 0.058 % (DTC-SVM)."""
+    vth = 1.5
+    res = run(**{"control.kind": kind, "inverter.threshold_voltage": vth})
+    sc = res.scenario
+    n, ts = sc.n_periods, sc.control.ts
+    expected = np.zeros(n, complex)
+    _expected_per_period(res.plans, n, VDC, ts, 0.0, vth, res.current_at(np.arange(n) * ts), expected)
+    seg = res.segments
+    k_seg = np.floor(seg["t"] / ts + 1e-9).astype(int)
+    actual = np.zeros(n, complex)
+    np.add.at(actual, k_seg, applied_minus_commanded(res))
+    expected, actual = expected[1:], actual[:-1]  # both over [t_{k−1}, t_k)
+    at_start = _phase_signs(res.current_at(np.arange(n) * ts))
+    changes = np.zeros(n, bool)
+    np.logical_or.at(changes, k_seg, np.any(_phase_signs(res.current_at(seg["t"])) != at_start[k_seg], axis=1))
+    changes[:-1] |= np.any(at_start[1:] != at_start[:-1], axis=1)
+    changes = changes[:-1]
+    scale = vth * ts
+    steady = ~changes
+    assert 0.5 < steady.mean() < 0.95  # both kinds of period occur (measured 74–91 % without a change)
+    assert np.min(np.abs(expected[steady])) > 0.5 * scale  # (a threshold error there is |2/3 Σ a^x s_x| ≥ 2/3)
+    assert np.max(np.abs(expected - actual)[steady]) <= 5e-13 * scale
+    assert np.max(np.abs(expected - actual)[changes]) > 0.1 * scale
+    assert abs(expected.sum() - actual.sum()) <= total * np.abs(actual).sum()
+
+
 @pytest.mark.parametrize("kind", ["conventional", "shyu"])
 def test_compensation_removes_most_of_the_estimator_error(kind):
     """Dead time 3 µs and 1.5 V drops: compensated, the flux estimate's error (against the true
