@@ -146,9 +146,9 @@ def test_magnetising_a_turning_rotor_turns_the_flux_with_it(speed, delay):
     rotor's frame it is a DC flux, the rotor flux follows parallel to it (slip zero) and the mean
     torque is zero — the T-equivalent circuit's zero-slip steady state, ψ_r = (Lm/Ls) ψ_s and T = 0.
     (A flux held on a fixed axis brakes the rotor instead: −61 N·m mean at 1300 rpm, 120 A.)
-    Measured here: |mean T| ≤ 0.047 N·m (asserted 0.5), the flux's speed within 4.6e-4 of ω_e
-    (asserted 5e-3), the rotor flux within 0.64 % of (Lm/Ls)|ψ_s| (asserted 3 %); the torque's
-    hysteresis ripple stays within ±13.5 N·m (asserted 0.45·T_nom = 15.75 N·m)."""
+    Measured here: |mean T| ≤ 0.165 N·m (asserted 0.5), the flux's speed within 5.3e-4 of ω_e
+    (asserted 5e-3), the rotor flux within 0.65 % of (Lm/Ls)|ψ_s| (asserted 3 %); the torque's
+    hysteresis ripple stays within ±13.3 N·m (asserted 0.45·T_nom = 15.75 N·m)."""
     res = start("shyu", **{"operation.speed_rpm": speed, "control.delay": delay, "operation.mechanics": False,
                            "operation.duration": 0.12, "operation.settle": 0.1})
     p = res.plant

@@ -114,6 +114,7 @@ CONTROLLER_STATE_FIELDS = [
     ("cmd_state", np.int64),  # commanded state at the start of the last plan walked
     ("cmd_walked", np.int64),  # 0 until the first plan has been walked
     # pre-magnetisation (control/magnetize.py)
+    ("mag_ready", np.int64),  # 0 until the reference axis is anchored on the flux
     ("mag_angle", np.float64),  # angle of the reference axis at the next first-sample instant [rad]
     ("mag_cmp", np.int64),  # its tangential flux comparator (1 advance, 0 hold, −1 retard)
 ]

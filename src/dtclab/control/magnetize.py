@@ -10,11 +10,13 @@ periods before ``cp.magnetize_periods``) the built-in controllers therefore run 
   over the second (a step would ask for the stator flux at once while the rotor flux is still zero:
   ``i_s = ψ_s/(σ Ls)``, about ten times the rated current on the 5.5 kW machine);
 * the stator flux is built along a **reference axis that turns with the rotor**, at the measured
-  electrical speed ``ω_e = pp·ω_m``: angle ``θ_k = Σ_{j<k} ω_e,j Ts`` at the first sample of period
-  k (0 at standstill). In the rotor's frame that flux is then a DC flux, exactly as at standstill:
-  the rotor flux follows it with the time constant ``σ Lr / Rr`` (≈ 12 ms on the 5.5 kW machine)
-  parallel to it and the slip is zero, so ``T ∝ Im(ψ_s ψ̄_r)`` is zero but for the ripple of the
-  hysteresis. (A flux held on a fixed axis on a turning rotor is DC-injection braking: −61 N·m
+  electrical speed ``ω_e = pp·ω_m``: it starts on the flux itself, once the flux is as long as the
+  flux band (before, its direction is that of the first vectors: the own-sector rule below, with
+  ψ̂_s = 0 in sector 1, or wherever the sensors' noise put the estimate), and turns by ``ω_e Ts``
+  each period (it stays put at standstill). In the rotor's frame that flux is then a DC flux,
+  exactly as at standstill: the rotor flux follows it with the time constant ``σ Lr / Rr`` (≈ 12 ms
+  on the 5.5 kW machine) parallel to it and the slip is zero, so ``T ∝ Im(ψ_s ψ̄_r)`` is zero but
+  for the ripple of the hysteresis. (A flux held on a fixed axis on a turning rotor is DC-injection braking: −61 N·m
   at 1300 rpm on the 5.5 kW machine.)
 * two comparators decide, as in Takahashi's table: the two-level flux comparator of
   :mod:`~dtclab.control.comparators` on |ψ̂_s| against the ramp, and a three-level comparator on the
@@ -22,13 +24,15 @@ periods before ``cp.magnetize_periods``) the built-in controllers therefore run 
   ``control.flux_band`` (1: the flux lags the axis, −1: it leads, 0: on it). With ``delay = 1``
   ``ψ`` and ``θ`` are taken where the plan in flight leaves them, at the start of the applied
   period (``ψ = ψ̂_s + (u_flight − R̂s i_s) Ts``, ``θ = θ_{k+1}``: without it the one-period delay
-  doubles the torque ripple), with ``delay = 0`` they are ``ψ̂_s`` and ``θ_k``. With ``ψ`` in sector
-  s (ψ = 0: sector 1) the vector is ``u_s`` (lengthens the flux without turning it) or a zero
+  doubles the torque ripple), with ``delay = 0`` they are ``ψ̂_s`` and ``θ_k``. With the estimate
+  ψ̂_s in sector s (ψ̂_s = 0: sector 1) the vector is ``u_s`` (lengthens the flux without turning it) or a zero
   vector when ``e_t`` is in its band, ``u_{s±1}`` / ``u_{s±2}`` (lengthen / shorten while turning
-  it forward or back) when it is not. At standstill the axis stays on α, the flux grows along it
-  (u_1 or zero) and ``e_t`` stays zero: the torque is exactly zero. On the 5.5 kW machine at
-  100–1300 rpm (either direction) the torque while magnetising stays within ±14 N·m of zero at a
-  one-period delay, its mean within 0.07 N·m, and the flux turns at ω_e within 0.05 %.
+  it forward or back) when it is not. At standstill the axis stays where the flux started
+  (on α from an exact zero estimate), the flux grows along it (u_1 or zero) and ``e_t`` stays zero:
+  the torque is exactly zero, and the vectors are those of the flux comparator alone. On the
+  5.5 kW machine at 100–1300 rpm (either direction) the torque while magnetising stays within
+  ±14 N·m of zero at a one-period delay, its mean within 0.2 N·m, and the flux turns at ω_e within
+  0.06 %.
 
 The torque reference is zero over the phase (:func:`dtclab.engine.simulation.magnetizing`, and
 the speed loop's integrator is held, :mod:`dtclab.control.speed`); afterwards T* (or the speed
@@ -85,16 +89,21 @@ def magnetize_step(cp, cs, k: int, smp, vdc: float, omega_m: float, plan_prev, p
     c_psi = two_level(cs.flux_cmp, abs(psi), ref, cp.flux_band)
     cs.flux_cmp = c_psi
     omega_e = cp.model.pp * omega_m
-    theta = cs.mag_angle
-    cs.mag_angle = theta + omega_e * cp.ts
+    theta = cs.mag_angle  # the axis at t_k
     psi_a = psi
     if cp.delay == 1:  # where the plan in flight takes the flux and the axis by the applied period
         psi_a = psi + (vector_voltage(plan_cur.vec[0], vdc) - cp.model.Rs * i1) * cp.ts
-        theta = cs.mag_angle
-    e_tan = psi_a.imag * math.cos(theta) - psi_a.real * math.sin(theta)  # Im(ψ e^{−jθ})
-    c_tan = three_level(cs.mag_cmp, e_tan, 0.0, cp.flux_band)
+        theta += omega_e * cp.ts
+    if cs.mag_ready == 0 and abs(psi_a) >= cp.flux_band:  # the flux has a direction: the axis starts on it
+        theta = math.atan2(psi_a.imag, psi_a.real)
+        cs.mag_ready = 1
+    c_tan = 0
+    if cs.mag_ready == 1:
+        e_tan = psi_a.imag * math.cos(theta) - psi_a.real * math.sin(theta)  # Im(ψ e^{−jθ})
+        c_tan = three_level(cs.mag_cmp, e_tan, 0.0, cp.flux_band)
     cs.mag_cmp = c_tan
-    sec = sector_of(psi_a)
+    cs.mag_angle = theta if cp.delay == 1 else theta + omega_e * cp.ts  # the axis at t_{k+1}
+    sec = sector_of(psi)
     vec = magnetizing_vector(sec, c_psi, c_tan)
     write_single(plan_out, cp.ts, vec)
     cs.sw_state = resolve_state(vec, cs.sw_state)
