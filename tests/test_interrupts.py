@@ -10,6 +10,7 @@ fall in the computing, in the writing of the files and, for some, after the end.
 from __future__ import annotations
 
 import json
+import os
 import random
 import shutil
 import signal
@@ -212,6 +213,57 @@ def test_a_signal_during_the_swap_waits_until_the_new_result_is_in_place(tmp_pat
             (stage / "a.txt").write_text("new")
     assert stop.value.signum == signal.SIGTERM and stop.value.written == [target]
     assert (target / "a.txt").read_text() == "new" and leftovers(tmp_path) == []
+
+
+@pytest.mark.parametrize("where", ["creation", "removal"])
+@pytest.mark.parametrize("staging", ["atomic_directory", "staging_root", "atomic_file"])
+def test_a_signal_while_a_staging_entry_is_created_or_removed_leaves_nothing(tmp_path, monkeypatch, where, staging):
+    """The window between creating a hidden ``.partial`` entry and the block that removes it, and
+    the removal itself (a signal at the very end of ``dtclab reproduce`` once left its
+    ``.stage.*.partial``): the signal is held back and delivered where the entry is removed."""
+    from dtclab.common import outdir
+    from dtclab.common.errors import Interrupted
+    from dtclab.common.interrupts import stop_signals_raise
+
+    real_mkdir, real_open, real_rmtree, real_unlink = os.mkdir, os.open, shutil.rmtree, Path.unlink
+
+    def then_signal(real):
+        def call(*args, **kwargs):
+            out = real(*args, **kwargs)
+            signal.raise_signal(signal.SIGTERM)
+            return out
+        return call
+
+    if where == "creation":
+        monkeypatch.setattr(outdir.os, "mkdir", then_signal(real_mkdir))
+        monkeypatch.setattr(outdir.os, "open", then_signal(real_open))
+    else:
+        def rmtree_halfway(path, ignore_errors=False):  # a signal after the first entry is gone
+            first = next(Path(path).iterdir(), None)
+            if first is not None:
+                real_unlink(first)
+            signal.raise_signal(signal.SIGTERM)
+            real_rmtree(path, ignore_errors=ignore_errors)
+        monkeypatch.setattr(outdir.shutil, "rmtree", rmtree_halfway)
+        monkeypatch.setattr(Path, "unlink", then_signal(real_unlink))
+    target = tmp_path / "deep" / "D"
+    with stop_signals_raise(), pytest.raises(Interrupted) as stop:
+        if staging == "atomic_file":
+            target.parent.mkdir()
+            with outdir.atomic_file(target) as tmp:
+                tmp.write_text("x")
+                if where == "removal":
+                    raise RuntimeError("the block failed")
+        else:
+            block = outdir.atomic_directory(target, "run") if staging == "atomic_directory" else \
+                outdir.staging_root(target.parent)
+            with block as stage:
+                (stage / "a.txt").write_text("x")
+                (stage / "b.txt").write_text("x")
+                if where == "removal":
+                    raise RuntimeError("the block failed")
+    assert stop.value.signum == signal.SIGTERM
+    assert leftovers(tmp_path) == [] and not target.exists()
 
 
 def test_an_interrupt_whose_exception_was_dropped_still_ends_the_command(capsys):

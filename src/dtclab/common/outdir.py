@@ -305,15 +305,26 @@ def atomic_directory(target: "str | Path", kind: str = "run", key: str = "--out"
     if kind not in KINDS:
         raise ValueError(f"unknown result kind {kind!r}")
     check_replaceable(target, kind, key)
-    stage, made = new_stage(target, key)
+    stage = None
     try:
+        with deferred_interrupts():  # created and known before a signal is delivered, inside the try
+            stage, made = new_stage(target, key)
         yield stage
         write_manifest(stage, kind)
         publish([(stage, target)], kind, key)
     except BaseException:
-        shutil.rmtree(stage, ignore_errors=True)
-        remove_empty(made)
+        if stage is not None:
+            _remove_stage(stage, made)
         raise
+
+
+def _remove_stage(stage: Path, made: list[Path]) -> None:
+    """Remove a staging directory and the parents created for it, with SIGINT and SIGTERM held
+    back: a signal in the middle of the removal would otherwise leave part of it behind."""
+    with deferred_interrupts():
+        shutil.rmtree(stage, ignore_errors=True)
+        if not stage.exists():
+            remove_empty(made)
 
 
 @contextlib.contextmanager
@@ -321,13 +332,14 @@ def staging_root(parent: "str | Path", key: str = "--out") -> Iterator[Path]:
     """A hidden staging directory inside ``parent`` (created with its missing parents), removed
     when the block ends; results are built inside it and :func:`publish`-ed from it."""
     parent = Path(parent).absolute()
-    root, made = new_stage(parent / "stage", key)  # (named .stage.<pid>-<hex>.partial)
+    root = None
     try:
+        with deferred_interrupts():  # created and known before a signal is delivered, inside the try
+            root, made = new_stage(parent / "stage", key)  # (named .stage.<pid>-<hex>.partial)
         yield root
     finally:
-        shutil.rmtree(root, ignore_errors=True)
-        if not root.exists():
-            remove_empty(made)
+        if root is not None:
+            _remove_stage(root, made)
 
 
 def _fresh_sibling(target: Path, create: Callable[[Path], None]) -> Path:
@@ -348,12 +360,16 @@ def atomic_file(target: "str | Path") -> Iterator[Path]:
     """Yield a temporary path next to ``target`` that replaces it when the block succeeds (and is
     removed when it fails): readers see the old file or the whole new one, never a part. The
     temporary file is created first, so an unwritable directory fails before the work."""
-    tmp = _fresh_sibling(Path(target), lambda p: os.close(os.open(p, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)))
+    tmp = None
     try:
+        with deferred_interrupts():  # (a signal is delivered once ``tmp`` is known, inside the try)
+            tmp = _fresh_sibling(Path(target),
+                                 lambda p: os.close(os.open(p, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)))
         yield tmp
         os.replace(tmp, target)
     except BaseException:
-        tmp.unlink(missing_ok=True)
+        if tmp is not None:
+            tmp.unlink(missing_ok=True)
         raise
 
 
