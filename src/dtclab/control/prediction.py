@@ -30,7 +30,7 @@ from __future__ import annotations
 import numba
 
 from ..model.inverter import vector_voltage
-from ..model.propagation import equilibrium_gain, modes, stator_current, step, transition_from
+from ..model.propagation import equilibrium_gain, modes, product, stator_current, step, transition_from
 from .compensation import flight_error
 from .estimators import estimate_flux, rotor_flux_from
 
@@ -94,13 +94,6 @@ def plan_forced_response(cp, cs, plan, vdc: float):
 
 
 @numba.njit(cache=True, inline="always")
-def _mul(p, q):
-    """Product of two 2×2 matrices given as (m11, m12, m21, m22)."""
-    return (p[0] * q[0] + p[1] * q[2], p[0] * q[1] + p[1] * q[3],
-            p[2] * q[0] + p[3] * q[2], p[2] * q[1] + p[3] * q[3])
-
-
-@numba.njit(cache=True, inline="always")
 def centred_matrices(cp, cs, ta: float, tb: float):
     """Transition matrices of the seven segments of the centred sequence (on-times ``ta``, ``tb``
     [s], zero time ``t0 = Ts − ta − tb``): three exponentials, ``Φ(t0/2) = Φ(t0/4)²``."""
@@ -111,7 +104,7 @@ def centred_matrices(cp, cs, ta: float, tb: float):
     pz = transition_from(cp.model, md, 0.25 * t0)
     pa = transition_from(cp.model, md, 0.5 * ta)
     pb = transition_from(cp.model, md, 0.5 * tb)
-    return pz, pa, pb, _mul(pz, pz), pb, pa, pz
+    return pz, pa, pb, product(pz, pz), pb, pa, pz
 
 
 @numba.njit(cache=True, inline="always")
@@ -162,7 +155,7 @@ def centred_sensitivity(mats, ua: complex, ub: complex):
         dsb += cb[i] * ys
         drb += cb[i] * yr
         if i > 0:
-            suffix = _mul(suffix, mats[i])
+            suffix = product(suffix, mats[i])
     return dsa, dra, dsb, drb
 
 

@@ -24,6 +24,9 @@ import numpy as np
 from ..model.propagation import (
     equilibrium_gain,
     modes,
+    product,
+    reuse_tolerance,
+    spectral_bound,
     stator_current,
     step,
     torque,
@@ -71,12 +74,6 @@ def evaluate_at(m, seg, times):
 
 
 @numba.njit(cache=True)
-def _spectral_bound(m, omega_e: float) -> float:
-    a22 = abs(complex(m.a22, omega_e))
-    return max(abs(m.a11) + abs(m.a12), abs(m.a21) + a22)
-
-
-@numba.njit(cache=True)
 def sub_intervals(m, seg, t_a: float, t_b: float) -> int:
     """Quadrature sub-intervals on ``[t_a, t_b]`` (:func:`gauss_nodes` puts its nodes on each):
     every segment split until ``ρ·h <= 0.25``."""
@@ -89,7 +86,7 @@ def sub_intervals(m, seg, t_a: float, t_b: float) -> int:
         if hi > lo:
             if seg[i].omega_e != w_key:
                 w_key = seg[i].omega_e
-                hmax = _H_RHO / _spectral_bound(m, w_key)
+                hmax = _H_RHO / spectral_bound(m, w_key)
             count += int(np.ceil((hi - lo) / hmax))
     return count
 
@@ -103,6 +100,17 @@ def gauss_nodes(m, seg, t_a: float, t_b: float, gx, gw):
     bound, the modes of ``e^{At}``) are reused while the speed stays the same, and the node transition matrices of
     the last few (segment offset, sub-interval length) pairs while they recur, which makes fixed-length plans
     (hysteresis DTC, also with the dead time's two pieces per switching period) cheap.
+
+    The node matrices of a segment inside the window are those of its recorded length ``dt`` (the
+    one the plant was propagated over: a difference of offsets in the period, while ``hi − lo`` is a
+    difference of absolute times, ~1 ulp of t apart), so that lengths equal but for rounding — the
+    mirrored pieces of a centred sequence — match a kept pair within
+    :func:`~dtclab.model.propagation.reuse_tolerance` (2ε/ρ: Φ within ~2ε) and share its matrices,
+    and a first sub-interval twice as long as a kept one that also starts its segment (the middle
+    zero piece t0/2 after the outer t0/4) takes their squares. Node times and weights stay those of
+    ``hi − lo``: the weights' sum is the window (a weight from ``dt`` would differ by ~1 ulp of t,
+    which the cancellation in ``current_thd`` and ``ripple_factor`` amplifies beyond 1e-12 when
+    tried); a node state from ``dt`` differs by ~1 ulp of t times the state's rate, at random.
     """
     nseg = seg.shape[0]
     nq = gx.shape[0]
@@ -120,6 +128,7 @@ def gauss_nodes(m, seg, t_a: float, t_b: float, gx, gw):
     w_key = np.nan
     gain = (0j, 0j)
     md = modes(m, 0.0)
+    tol = 0.0
     q = 0
     for i in range(nseg):
         r = seg[i]
@@ -129,12 +138,15 @@ def gauss_nodes(m, seg, t_a: float, t_b: float, gx, gw):
             continue
         if r.omega_e != w_key:
             w_key = r.omega_e
-            hmax = _H_RHO / _spectral_bound(m, w_key)
+            hmax = _H_RHO / spectral_bound(m, w_key)
             gain = equilibrium_gain(m, w_key)
             md = modes(m, w_key)
+            tol = reuse_tolerance(m, w_key)
             key_off[:] = np.nan
         nsub = int(np.ceil((hi - lo) / hmax))
         h = (hi - lo) / nsub
+        inside = lo == r.t and hi == r.t + r.dt
+        hp = r.dt / nsub if inside else h  # the sub-interval length of the node matrices
         u = r.u
         eq_s = gain[0] * u  # x(τ) = x_eq + Φ(τ)(x_0 − x_eq): the deviation is fixed per segment
         eq_r = gain[1] * u
@@ -142,29 +154,35 @@ def gauss_nodes(m, seg, t_a: float, t_b: float, gx, gw):
         er = r.psi_r - eq_r
         for s in range(nsub):
             a = lo + s * h
-            off = a - r.t
+            off = s * hp if inside else a - r.t
             c = -1
+            twice = -1
             for slot in range(_SLOTS):
-                if off == key_off[slot] and h == key_len[slot]:
+                if abs(off - key_off[slot]) <= tol and abs(hp - key_len[slot]) <= tol:
                     c = slot
                     break
+                if twice < 0 and off == 0.0 and key_off[slot] == 0.0 and abs(hp - 2.0 * key_len[slot]) <= tol:
+                    twice = slot
             if c < 0:
                 c = victim
                 victim = (victim + 1) % _SLOTS
-                # Φ at the first node, and Φ(ξh/2) from node to node: Φ(τ_{j+1}) = Φ(ξh/2) Φ(τ_j)
-                # (two exponentials instead of three; the nodes are equally spaced)
-                p = transition_from(m, md, off + 0.5 * h * (gx[0] + 1.0))
-                phis[c, 0, 0] = p[0]
-                phis[c, 0, 1] = p[1]
-                phis[c, 0, 2] = p[2]
-                phis[c, 0, 3] = p[3]
-                p = transition_from(m, md, 0.5 * h * (gx[1] - gx[0]))
-                phis[c, 1, 0] = p[0]
-                phis[c, 1, 1] = p[1]
-                phis[c, 1, 2] = p[2]
-                phis[c, 1, 3] = p[3]
+                if twice >= 0:  # Φ(2τ) = Φ(τ)²: the first node and the node spacing of a twice-as-long piece
+                    for k in range(2):
+                        p = (phis[twice, k, 0], phis[twice, k, 1], phis[twice, k, 2], phis[twice, k, 3])
+                        p = product(p, p)
+                        for e in range(4):
+                            phis[c, k, e] = p[e]
+                else:
+                    # Φ at the first node, and Φ(ξh/2) from node to node: Φ(τ_{j+1}) = Φ(ξh/2) Φ(τ_j)
+                    # (two exponentials instead of three; the nodes are equally spaced)
+                    p = transition_from(m, md, off + 0.5 * hp * (gx[0] + 1.0))
+                    for e in range(4):
+                        phis[c, 0, e] = p[e]
+                    p = transition_from(m, md, 0.5 * hp * (gx[1] - gx[0]))
+                    for e in range(4):
+                        phis[c, 1, e] = p[e]
                 key_off[c] = off
-                key_len[c] = h
+                key_len[c] = hp
             d_s = phis[c, 0, 0] * es + phis[c, 0, 1] * er  # the deviation from x_eq at the first node
             d_r = phis[c, 0, 2] * es + phis[c, 0, 3] * er
             for j in range(nq):

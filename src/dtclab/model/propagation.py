@@ -83,6 +83,41 @@ def transition_from(m, md, dt: float):
 
 
 @numba.njit(cache=True)
+def spectral_bound(m, omega_e: float) -> float:
+    """ρ [1/s]: the largest absolute row sum of A at ``omega_e`` [rad/s], a bound on ‖A‖ and on
+    the eigenvalues' magnitudes."""
+    a22 = abs(complex(m.a22, omega_e))
+    return max(abs(m.a11) + abs(m.a12), abs(m.a21) + a22)
+
+
+#: Two interval lengths closer than ``REUSE_EPS / ρ`` share one transition matrix
+#: (:func:`reuse_tolerance`).
+REUSE_EPS = 2.0 * 2.220446049250313e-16
+
+
+@numba.njit(cache=True)
+def reuse_tolerance(m, omega_e: float) -> float:
+    """Largest length difference [s] for which Φ(h') may stand for Φ(h): ``2ε/ρ``
+    (:func:`spectral_bound`, ε the double-precision epsilon).
+
+    ``Φ(h) = Φ(h') e^{A(h − h')}``, so ``‖Φ(h) − Φ(h')‖ ≤ ‖Φ(h')‖ (e^{ρ|h − h'|} − 1) ≈ 2ε ‖Φ(h')‖``:
+    the substitute differs from the matrix by two units of rounding, what evaluating Φ(h) itself
+    commits. That is the case the tolerance is for: lengths that are equal but for rounding, as the
+    mirrored pieces of a centred sequence, whose lengths are differences of offsets within the
+    period and differ by at most ~1 ulp of Ts (2.7e-20 s at Ts = 133 µs; the tolerance is 7e-19 s
+    for the kaboli2008 machine at 1300 rpm, ρ ≈ 630 1/s).
+    """
+    return REUSE_EPS / spectral_bound(m, omega_e)
+
+
+@numba.njit(cache=True, inline="always")
+def product(p, q):
+    """Product of two 2×2 matrices given as (m11, m12, m21, m22): Φ(a)Φ(b) = Φ(a + b)."""
+    return (p[0] * q[0] + p[1] * q[2], p[0] * q[1] + p[1] * q[3],
+            p[2] * q[0] + p[3] * q[2], p[2] * q[1] + p[3] * q[3])
+
+
+@numba.njit(cache=True)
 def transition(m, omega_e: float, dt: float):
     """Transition matrix Φ = e^{A dt} as its four entries (p11, p12, p21, p22).
 
