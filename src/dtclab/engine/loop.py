@@ -350,29 +350,28 @@ def _periods(step, k_start: int, k_end: int, m, mech, sens, inv, vdc: float, ts:
             i_ref += 1
         t_ref = ref_values[i_ref]
         prev = plans[k - 1] if k > 0 else plans[0]
-        if delay == 0:
-            for j in range(smp.n):
-                take_sample(m, sens, p, smp, j)
-            if outer:
-                t_ref = _references(k, t_ref, sp, sst, speed_periods, speed_values, fw, smp, vdc)
-            step(cp, cs, k, t_ref, smp, vdc, smp.omega_m, prev, plans[k], plans[k], log[k])
-            if check_width > 0:
-                fault = _plan_fault(plans[k], ts, check_width)
-                if fault != 0:
-                    return k, fault
-        if mech.enabled:
-            stage_loads(p, load_times, load_settings, (k + 1) * ts, ts)
-        execute_period(k, m, mech, sens, inv, vdc, ts, delay, smp, plans[k], p, seg, phi_ts, gain, md, dcache)
-        if not abs(p.omega_m) <= RUNAWAY_SPEED:
-            return k, RUNAWAY
-        if delay == 1:
-            if outer:
-                t_ref = _references(k, t_ref, sp, sst, speed_periods, speed_values, fw, smp, vdc)
-            step(cp, cs, k, t_ref, smp, vdc, smp.omega_m, prev, plans[k], plans[k + 1], log[k])
-            if check_width > 0:
-                fault = _plan_fault(plans[k + 1], ts, check_width)
-                if fault != 0:
-                    return k, fault
+        # stage 0 before the period is executed, stage 1 after it; the controller decides in stage
+        # ``delay`` (one call site: the dispatch, inlined with every built-in controller, is
+        # compiled once, not once per delay)
+        for stage in range(2):
+            if stage == 1:
+                if mech.enabled:
+                    stage_loads(p, load_times, load_settings, (k + 1) * ts, ts)
+                execute_period(k, m, mech, sens, inv, vdc, ts, delay, smp, plans[k], p, seg, phi_ts, gain, md,
+                               dcache)
+                if not abs(p.omega_m) <= RUNAWAY_SPEED:
+                    return k, RUNAWAY
+            if stage == delay:
+                if delay == 0:  # (with the delay, the samples are taken while the period executes)
+                    for j in range(smp.n):
+                        take_sample(m, sens, p, smp, j)
+                if outer:
+                    t_ref = _references(k, t_ref, sp, sst, speed_periods, speed_values, fw, smp, vdc)
+                step(cp, cs, k, t_ref, smp, vdc, smp.omega_m, prev, plans[k], plans[k + delay], log[k])
+                if check_width > 0:
+                    fault = _plan_fault(plans[k + delay], ts, check_width)
+                    if fault != 0:
+                        return k, fault
         log[k].flux_ref = smp.flux_ref
         if check_width > 0:
             r = log[k]
