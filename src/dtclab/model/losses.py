@@ -179,6 +179,21 @@ def _primitive(a: float, b: float, c: float, x0: float, x1: float) -> float:
     return a * (x1 * x1 * x1 - x0 * x0 * x0) / 3.0 + b * (x1 * x1 - x0 * x0) / 2.0 + c * (x1 - x0)
 
 
+@numba.njit(cache=True, inline="always")
+def _keeps_sign(a: float, b: float, c: float) -> bool:
+    """Whether ``p(ξ) = a ξ² + b ξ + c`` has one strict sign on all of [−1, 1] — at ξ = 0 (``c``),
+    at both ends, and at its vertex where that lies inside (there ``p = c − b²/(4a)``, of the sign
+    of ``c`` when ``4ac − b² > 0``): no root to split at, decided without a square root."""
+    if c == 0.0:
+        return False
+    s = 1.0 if c > 0.0 else -1.0
+    if s * (a - b + c) <= 0.0 or s * (a + b + c) <= 0.0:
+        return False
+    if s * a > 0.0 and abs(b) < 2.0 * abs(a):  # the extremum towards zero lies inside
+        return 4.0 * a * c - b * b > 0.0
+    return True
+
+
 @numba.njit(cache=True)
 def _abs_quadratic(f0: float, f1: float, f2: float) -> float:
     """``∫_{-1}^{1} |p(ξ)| dξ`` for the quadratic ``p`` through ``(−√0.6, f0), (0, f1), (√0.6, f2)``,
@@ -186,6 +201,8 @@ def _abs_quadratic(f0: float, f1: float, f2: float) -> float:
     c = f1
     b = (f2 - f0) / (2.0 * _XI)
     a = (f0 + f2 - 2.0 * f1) / (2.0 * _XI * _XI)
+    if _keeps_sign(a, b, c):  # the common case, without the roots (the same sum as below)
+        return abs(_primitive(a, b, c, -1.0, 1.0))
     lo = math.nan
     hi = math.nan
     if a == 0.0:
