@@ -268,7 +268,11 @@ def test_the_on_resistance_part_is_three_times_r_on_times_the_phase_rms_squared(
 
 
 @pytest.mark.parametrize("coeffs", [(1.0, -0.3, -2.0), (0.5, 0.1, -0.01), (-1.0, 0.0, 0.2), (0.0, 2.0, 0.5),
-                                    (1.0, 0.0, 0.0), (0.3, 0.2, 1.0)])
+                                    (1.0, 0.0, 0.0), (0.3, 0.2, 1.0),
+                                    # positive at all three nodes but dipping below zero between them
+                                    # (the sign test must not take the root-free path), and roots just
+                                    # outside [-1, 1] (it must)
+                                    (20.0, -10.0, 1.2), (1.0, 0.01, -1.0302), (-1.0, -0.01, 1.0302)])
 def test_abs_quadratic_is_the_integral_of_the_absolute_value(coeffs):
     a, b, c = coeffs
     xi = math.sqrt(0.6)
