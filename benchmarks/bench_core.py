@@ -4,14 +4,19 @@ Prints the wall time per simulated second (JIT compile excluded), the real-time 
 ratio against a fixed-step 1 µs RK4 integration of the same drive (same compiled controller,
 compiled with numba too) run in the same process — the way a conventional simulator would do it.
 Then (issue #11) the cost of a real inverter — dead time 2 µs, threshold 1 V, on-resistance,
-minimum pulse — per period against the ideal one, for the period loop alone and with the metrics.
+minimum pulse — per period against the ideal one, for the period loop alone and with the metrics,
+the two measured in turn. The process keeps its freed memory (:func:`dtclab.keep_freed_memory`,
+as the ``dtclab`` command and the sweep workers do); a child process repeats the real-inverter
+comparison with the C library's default allocator, whose page faults depend on the order of runs.
 
-    python benchmarks/bench_core.py [--seconds 1.0] [--repeat 5]
+    python benchmarks/bench_core.py [--seconds 1.0] [--repeat 5] [--default-allocator] [--inverter-only]
 """
 
 from __future__ import annotations
 
 import argparse
+import subprocess
+import sys
 import time
 
 import numba
@@ -67,7 +72,13 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=1.0, help="simulated seconds per run")
     ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--default-allocator", action="store_true", help="leave the C library's allocator as it is")
+    ap.add_argument("--inverter-only", action="store_true", help="only the real-inverter comparison")
     args = ap.parse_args()
+    allocator = "default allocator" if args.default_allocator or not dtclab.keep_freed_memory() else "freed memory kept"
+    if args.inverter_only:
+        real_inverter_cost(args.seconds, args.repeat, allocator)
+        return
     sc = dtclab.load_scenario(None, {"output.dt": 0.0, "operation.duration": args.seconds,
                                      "operation.settle": 0.1 * args.seconds}).resolved()
     dtclab.simulate(sc)  # compile (or load the cache)
@@ -101,36 +112,40 @@ def main() -> None:
     print(f"ratio RK4 / dtclab  : {rk4 / ours:8.1f}")
     print(f"ripple factor       : dtclab {res.metrics['ripple_factor']:.4f}, RK4 {delta_rk4:.4f} "
           f"(RK4 switches only at 1 us steps, so it tracks the exact result closely here)")
-    real_inverter_cost(args.seconds, args.repeat)
+    real_inverter_cost(args.seconds, args.repeat, allocator)
+    if not args.default_allocator:
+        subprocess.run([sys.executable, __file__, "--inverter-only", "--default-allocator", "--seconds",
+                        str(args.seconds), "--repeat", str(args.repeat)], check=True)
 
 
 REAL_INVERTER = {"inverter.dead_time": 2e-6, "inverter.threshold_voltage": 1.0, "inverter.on_resistance": 0.01,
                  "inverter.min_pulse": 0.5e-6}
 
 
-def _best(fn, repeat: int) -> float:
-    fn()  # compile (or load the cache)
-    times = []
+def _best_in_turn(fns: dict, repeat: int) -> dict:
+    """The least wall time of each of ``fns`` [s], run in turn ``repeat`` times after one call each."""
+    for fn in fns.values():
+        fn()  # compile (or load the cache)
+    best = {name: float("inf") for name in fns}
     for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return min(times)
+        for name, fn in fns.items():
+            t0 = time.perf_counter()
+            fn()
+            best[name] = min(best[name], time.perf_counter() - t0)
+    return best
 
 
-def real_inverter_cost(seconds: float, repeat: int) -> None:
+def real_inverter_cost(seconds: float, repeat: int, allocator: str) -> None:
     """Per-period cost of dead time and drops on conventional DTC, against the ideal inverter."""
     doc = {"output.dt": 0.0, "operation.duration": seconds, "operation.settle": 0.1 * seconds}
     ideal = dtclab.load_scenario(None, doc).resolved()
     real = dtclab.load_scenario(None, {**doc, **REAL_INVERTER}).resolved()
-    loop = {}
-    whole = {}
-    for name, sc in (("ideal", ideal), ("real", real)):
-        loop[name] = _best(lambda: _run_compiled(_Run(sc, 3), None), repeat)
-        whole[name] = _best(lambda: dtclab.simulate(sc), repeat)
+    loop = _best_in_turn({"ideal": lambda: _run_compiled(_Run(ideal, 3), None),
+                          "real": lambda: _run_compiled(_Run(real, 3), None)}, repeat)
+    whole = _best_in_turn({"ideal": lambda: dtclab.simulate(ideal), "real": lambda: dtclab.simulate(real)}, repeat)
     n = ideal.n_periods
     res = dtclab.simulate(real)
-    print(f"real inverter (t_d 2 us, v_th 1 V, R_on, min pulse), conventional DTC, {n} periods:")
+    print(f"real inverter (t_d 2 us, v_th 1 V, R_on, min pulse), conventional DTC, {n} periods, {allocator}:")
     print(f"  period loop         : ideal {loop['ideal'] / n * 1e9:6.0f} ns, real {loop['real'] / n * 1e9:6.0f} ns "
           f"per period, ratio {loop['real'] / loop['ideal']:.2f} (target <= 1.5)")
     print(f"  run with metrics    : ideal {whole['ideal'] / n * 1e9:6.0f} ns, real {whole['real'] / n * 1e9:6.0f} ns "

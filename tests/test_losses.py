@@ -22,7 +22,7 @@ from scipy.optimize import brentq
 from scipy.special import roots_legendre
 
 import dtclab
-from dtclab.model.losses import E_SW_DEFAULT, R_ON_CLASS, V_TH_CLASS, _abs_quadratic
+from dtclab.model.losses import E_SW_DEFAULT, NODE_OVERSHOOT, R_ON_CLASS, V_TH_CLASS, _abs_quadratic
 
 from reference_models import Legs, current_ode, magnetic_energy, phase_currents, pole_pieces, replay
 from test_converter import commands_of, start_currents
@@ -282,6 +282,30 @@ def test_abs_quadratic_is_the_integral_of_the_absolute_value(coeffs):
     P = p.integ()
     ref = sum(abs(P(x1) - P(x0)) for x0, x1 in zip(cuts, cuts[1:]))  # exact, numpy's polynomial algebra
     assert _abs_quadratic(*f) == pytest.approx(ref, rel=1e-13, abs=1e-15)
+
+
+def test_node_overshoot_bounds_the_quadratic_between_the_nodes():
+    """The fast path of ``conduction_energy`` trusts one sign when the three node values stay clear
+    of zero by NODE_OVERSHOOT times their spread. The worst case is the middle node high, the outer
+    ones low, at ξ = ±1: ``p(±1) = lo − (2/3)·spread`` (numpy's interpolating polynomial here), so
+    a clearance of 0.67 keeps the sign and 0.66 does not; and on random node values that pass the
+    test the quadratic keeps its sign on a dense grid of [−1, 1]."""
+    xi = math.sqrt(0.6)
+    nodes = np.array([-xi, 0.0, xi])
+    for clear, keeps in ((0.67, True), (0.66, False)):
+        p = np.polynomial.Polynomial.fit(nodes, [clear, clear + 1.0, clear], 2).convert()
+        assert bool(p(np.linspace(-1, 1, 20001)).min() > 0) is keeps
+    assert 2.0 / 3.0 < NODE_OVERSHOOT < 0.75
+    rng = np.random.default_rng(7)
+    grid = np.linspace(-1, 1, 2001)
+    passed = 0
+    for f in rng.normal(size=(20000, 3)) + rng.uniform(-3, 3, size=(20000, 1)):
+        lo, hi = f.min(), f.max()
+        if lo > NODE_OVERSHOOT * (hi - lo) or -hi > NODE_OVERSHOOT * (hi - lo):
+            passed += 1
+            p = np.polynomial.Polynomial.fit(nodes, f, 2).convert()
+            assert np.all(np.sign(p(grid)) == np.sign(f[0]))
+    assert passed > 5000
 
 
 def test_the_device_class_is_the_datasheets_saturation_voltage_at_its_current():

@@ -4,6 +4,7 @@ from .common.kernelcache import use_source_keyed_cache
 
 use_source_keyed_cache()  # before any kernel module is imported: the cache is keyed on the source
 
+from .common.allocator import keep_freed_memory
 from .control import BuiltinController, CompiledController, Controller, Measurement
 from .common.errors import DtclabInputError, DtclabRunError
 from .model.machine import MachineParams, machine_preset, preset_names
@@ -28,6 +29,7 @@ __all__ = [
     "Scenario",
     "Tuning",
     "Waveforms",
+    "keep_freed_memory",
     "load_scenario",
     "machine_preset",
     "preset_names",

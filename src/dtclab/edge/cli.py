@@ -22,6 +22,7 @@ from rich.progress import (
     TimeRemainingColumn,
 )
 
+from ..common.allocator import keep_freed_memory
 from ..common.errors import DtclabInputError, DtclabRunError, Interrupted
 from ..common.interrupts import STOP_SIGNALS, stop_signals_raise
 
@@ -432,7 +433,9 @@ def print_table(title: str, header: list[str], rows: list[list[str]]) -> None:
 
 def main() -> None:
     """Console-script entry point: usage errors, like input errors, are one line and exit 2;
-    SIGINT and SIGTERM, from the moment the command line starts, end it with 130 or 143."""
+    SIGINT and SIGTERM, from the moment the command line starts, end it with 130 or 143. The
+    process keeps its freed memory for the next run (:mod:`dtclab.common.allocator`)."""
+    keep_freed_memory()
     with stop_signals_raise():
         try:
             code = app(standalone_mode=False)

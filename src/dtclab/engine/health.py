@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 
 from ..common.errors import DtclabInputError, DtclabRunError
@@ -142,25 +143,40 @@ def operating_point_warnings(sc, plant, m, metrics: dict, flux_ref_mean: "float 
     return out
 
 
+@numba.njit(cache=True)
+def blanked_changes(seg, td: float, settle: float):
+    """Leg changes at or after ``settle`` [s] in the recorded commanded states ``seg``, how many of
+    them come less than ``td`` [s] after the same leg's previous change, and the shortest such gap
+    [s] (``inf`` without one): one compiled pass over the segments."""
+    changes = 0
+    blanked = 0
+    shortest = math.inf
+    last = np.full(3, np.nan)  # each leg's previous change [s]
+    for i in range(1, seg.shape[0]):
+        t = seg[i].t
+        changed = seg[i].state ^ seg[i - 1].state
+        for x in range(3):
+            if (changed >> (2 - x)) & 1:
+                if t >= settle:
+                    changes += 1
+                    gap = t - last[x]  # NaN before the leg's first change: no gap
+                    if gap < td:
+                        blanked += 1
+                    if gap < shortest:
+                        shortest = gap
+                last[x] = t
+    return changes, blanked, shortest
+
+
 def blanking_warnings(sc, seg: np.ndarray) -> list[str]:
     """One line when dead time is a sizeable fraction of the legs' pulses (module doc): the share
     of the leg changes at or after ``operation.settle`` that come less than ``inverter.dead_time``
-    after the same leg's previous change, from the recorded commanded states ``seg``."""
+    after the same leg's previous change, from the recorded commanded states ``seg``
+    (:func:`blanked_changes`)."""
     td = sc.inverter.dead_time
     if td <= 0.0 or seg.size < 2:
         return []
-    settle = sc.operation.settle
-    changes = blanked = 0
-    shortest = math.inf
-    for x in range(3):
-        level = (seg["state"] >> (2 - x)) & 1
-        edges = seg["t"][np.flatnonzero(np.diff(level) != 0) + 1]
-        inside = edges >= settle
-        changes += int(inside.sum())
-        gaps = np.diff(edges)[inside[1:]]
-        blanked += int((gaps < td).sum())
-        if gaps.size:
-            shortest = min(shortest, float(gaps.min()))
+    changes, blanked, shortest = blanked_changes(seg, td, sc.operation.settle)
     if changes == 0 or blanked <= BLANKED_SHARE * changes:
         return []
     return [f"inverter.dead_time = {td:g} s: {blanked / changes:.1%} of the leg changes after operation.settle come "

@@ -34,6 +34,7 @@ from ..model.mechanics import advance_coupled
 from ..model.propagation import equilibrium_gain, modes, stator_current, step, transition_from
 from ..model.pulses import drop_short_pulses
 from ..model.sensing import measure_current
+from .borrow import borrowed
 
 
 @numba.njit(cache=True, inline="always")
@@ -335,6 +336,7 @@ def _periods(step, k_start: int, k_end: int, m, mech, sens, inv, vdc: float, ts:
     harms nothing inside the loop (no index depends on it) and stays non-finite: the caller checks
     :func:`plant_state_ok` after each call.
     """
+    seg = borrowed(seg)  # passed down through the inlined helpers without atomic reference counts
     p = pst[0]
     cs = cstate[0]
     smp = samples[0]

@@ -23,6 +23,7 @@ import numpy as np
 
 from ..model.propagation import (
     equilibrium_gain,
+    magnitude,
     modes,
     product,
     reuse_tolerance,
@@ -191,7 +192,7 @@ def gauss_nodes(m, seg, t_a: float, t_b: float, gx, gw):
                 x_s = eq_s + d_s
                 x_r = eq_r + d_r
                 ps[q] = x_s
-                fl[q] = abs(x_s)
+                fl[q] = magnitude(x_s)
                 tq[q] = torque(m, x_s, x_r)
                 cur[q] = stator_current(m, x_s, x_r)
                 tn[q] = a + 0.5 * h * (gx[j] + 1.0)

@@ -171,6 +171,8 @@ def window_switching(m, seg, t_a: float, t_b: float, e_sw: float, dead_time: flo
 
 
 _XI = math.sqrt(0.6)  # the 3-point Gauss–Legendre nodes on [-1, 1]: -ξ, 0, +ξ
+_SLOPE = 1.0 / (2.0 * _XI)  # p = a ξ² + b ξ + c through the nodes: b = (f2 − f0)/(2ξ), a = (f0 + f2 − 2 f1)/(2ξ²)
+_CURVE = 1.0 / (2.0 * _XI * _XI)
 
 
 @numba.njit(cache=True, inline="always")
@@ -199,8 +201,8 @@ def _abs_quadratic(f0: float, f1: float, f2: float) -> float:
     """``∫_{-1}^{1} |p(ξ)| dξ`` for the quadratic ``p`` through ``(−√0.6, f0), (0, f1), (√0.6, f2)``,
     exactly (split at its roots in (−1, 1)); the Gauss sum of ``f`` where ``p`` keeps its sign."""
     c = f1
-    b = (f2 - f0) / (2.0 * _XI)
-    a = (f0 + f2 - 2.0 * f1) / (2.0 * _XI * _XI)
+    b = (f2 - f0) * _SLOPE
+    a = (f0 + f2 - 2.0 * f1) * _CURVE
     if _keeps_sign(a, b, c):  # the common case, without the roots (the same sum as below)
         return abs(_primitive(a, b, c, -1.0, 1.0))
     lo = math.nan
@@ -225,30 +227,54 @@ def _abs_quadratic(f0: float, f1: float, f2: float) -> float:
     return total + abs(_primitive(a, b, c, x0, 1.0))
 
 
+#: A node quadratic on [−1, 1] lies within ``lo − NODE_OVERSHOOT·(hi − lo)`` and
+#: ``hi + NODE_OVERSHOOT·(hi − lo)`` of its three node values' range ``[lo, hi]``: the most negative
+#: sum of its Lagrange weights over [−1, 1] is −2/3, at ξ = ±1 (the middle node's weight
+#: ``1 − ξ²/0.6``); 0.7 keeps a margin for rounding.
+NODE_OVERSHOOT = 0.7
+
+
 @numba.njit(cache=True)
 def conduction_energy(w, i_s, v_th: float, r_on: float) -> float:
     """Conduction energy [J] of the three legs, ``∫ Σ_x (v_th·|i_x| + R_on·i_x²) dt``, from the
     metrics' quadrature nodes: 3-point Gauss–Legendre per sub-interval, in order (weights ``w``
-    [s], stator current ``i_s`` [A] at the nodes). ``R_on·i_x²`` is the Gauss sum; ``|i_x|`` the
-    exact integral of ``|p|``, ``p`` the quadratic through the sub-interval's three values of
-    ``i_x`` — the Gauss sum where ``i_x`` keeps its sign, and resolving the kink where it crosses
-    zero. An ideal inverter (both 0) conducts without loss: 0 without visiting the nodes."""
-    e = 0.0
+    [s], stator current ``i_s`` [A] at the nodes).
+
+    ``R_on·Σ_x i_x²`` is the Gauss sum of ``(3/2)·|i_s|²`` (the amplitude-invariant transform of
+    three currents that sum to zero). ``|i_x|`` is the exact integral of ``|p|``, ``p`` the
+    quadratic through the sub-interval's three values of ``i_x``: its Gauss sum where ``p`` keeps
+    its sign — at once where the node values stay clear of zero by more than
+    :data:`NODE_OVERSHOOT` times their spread, else decided by :func:`_abs_quadratic` — and split
+    at the kink where it crosses zero. An ideal inverter (both 0) conducts without loss: 0 without
+    visiting the nodes."""
     if v_th == 0.0 and r_on == 0.0:
-        return e
+        return 0.0
+    sq = 0.0
+    ab = 0.0
     for s in range(w.shape[0] // 3):
         q = 3 * s
-        half = 0.5 * (w[q] + w[q + 1] + w[q + 2])  # h/2: the weights are 5/9, 8/9, 5/9 of it
-        sq = 0.0
-        ab = 0.0
+        w0 = w[q]
+        w1 = w[q + 1]
+        w2 = w[q + 2]
+        i0 = i_s[q]
+        i1 = i_s[q + 1]
+        i2 = i_s[q + 2]
+        sq += (w0 * (i0.real * i0.real + i0.imag * i0.imag) + w1 * (i1.real * i1.real + i1.imag * i1.imag)
+               + w2 * (i2.real * i2.real + i2.imag * i2.imag))
+        if v_th == 0.0:
+            continue
         for x in range(3):
-            f0 = phase_current(i_s[q], x)
-            f1 = phase_current(i_s[q + 1], x)
-            f2 = phase_current(i_s[q + 2], x)
-            sq += w[q] * f0 * f0 + w[q + 1] * f1 * f1 + w[q + 2] * f2 * f2
-            ab += half * _abs_quadratic(f0, f1, f2)
-        e += v_th * ab + r_on * sq
-    return e
+            f0 = phase_current(i0, x)
+            f1 = phase_current(i1, x)
+            f2 = phase_current(i2, x)
+            lo = min(f0, min(f1, f2))
+            hi = max(f0, max(f1, f2))
+            margin = NODE_OVERSHOOT * (hi - lo)
+            if lo > margin or -hi > margin:  # one sign throughout: the Gauss sum
+                ab += abs(w0 * f0 + w1 * f1 + w2 * f2)
+            else:
+                ab += 0.5 * (w0 + w1 + w2) * _abs_quadratic(f0, f1, f2)  # h/2: the weights are 5/9, 8/9, 5/9 of it
+    return v_th * ab + 1.5 * r_on * sq
 
 
 @numba.njit(cache=True)

@@ -22,6 +22,7 @@ All kernels are numba-compiled (``cache=True``) and take the model as an
 from __future__ import annotations
 
 import cmath
+import math
 
 import numba
 import numpy as np
@@ -108,6 +109,14 @@ def reuse_tolerance(m, omega_e: float) -> float:
     for the kaboli2008 machine at 1300 rpm, ρ ≈ 630 1/s).
     """
     return REUSE_EPS / spectral_bound(m, omega_e)
+
+
+@numba.njit(cache=True, inline="always")
+def magnitude(z: complex) -> float:
+    """``|z|`` as ``sqrt(re² + im²)``: within about 1 ulp of ``abs(z)`` (libm's ``hypot``, which
+    numba calls and which guards against overflow, about a fifth of the metrics' node cost), for
+    values as far from overflow as fluxes and currents are."""
+    return math.sqrt(z.real * z.real + z.imag * z.imag)
 
 
 @numba.njit(cache=True, inline="always")

@@ -35,6 +35,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import tomli_w
 
+from ..common.allocator import keep_freed_memory
 from ..common.errors import DtclabInputError, DtclabRunError, one_line
 from ..common.interrupts import STOP_SIGNALS
 from ..engine.metrics import METRIC_KEYS
@@ -83,7 +84,9 @@ def _die_with_parent(parent: int) -> None:
     SIGTERM gets its default action back first: a worker forked from a process that turns
     SIGTERM into an exception (the command line does, to commit before it stops) would catch it
     inside a task, report it to a parent that is gone and wait for work forever. The stop signals
-    the parent held back while starting the workers are let through again."""
+    the parent held back while starting the workers are let through again. The worker keeps its
+    freed memory for its next point (:mod:`dtclab.common.allocator`)."""
+    keep_freed_memory()
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     signal.pthread_sigmask(signal.SIG_UNBLOCK, _STOP_SIGNALS)
     try:
