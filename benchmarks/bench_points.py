@@ -133,6 +133,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=5)
     args = ap.parse_args()
+    dtclab.keep_freed_memory()  # as the sweep workers run (dtclab.common.allocator)
 
     speeds = [50.0 + 1350.0 * i / 49 for i in range(50)]
     print("part 1: one sweep point (0.2 s run) per controller, best of", args.repeat,

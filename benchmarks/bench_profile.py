@@ -132,6 +132,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=7)
     args = ap.parse_args()
+    dtclab.keep_freed_memory()  # as the sweep workers run (dtclab.common.allocator)
     print("ns per period of a 0.2 s point at 1300 rpm (delay 1, output.dt = 0), best of", args.repeat)
     print(f"| kind | {' | '.join(COLUMNS)} | segments/period |")
     print("|" + " --- |" * (len(COLUMNS) + 2))

@@ -12,6 +12,7 @@ import numba
 
 from .estimators import estimate_flux, torque_estimate
 from ..model.inverter import sector as sector_of
+from ..model.propagation import magnitude
 from .comparators import three_level, two_level
 from .plan import write_single
 from .tables import table_vector
@@ -35,7 +36,7 @@ def decide(cp, cs, torque: float, psi: complex, torque_ref: float, flux_ref: flo
     flux_ref : float
         ψ* [Wb] (the samples' ``flux_ref``: constant, or lowered by field weakening).
     """
-    c_psi = two_level(cs.flux_cmp, abs(psi), flux_ref, cp.flux_band)
+    c_psi = two_level(cs.flux_cmp, magnitude(psi), flux_ref, cp.flux_band)  # (a comparison: 1 ulp apart from abs)
     if cp.comparator == 1:
         c_t = three_level(cs.torque_cmp, torque, torque_ref, cp.torque_band)
     else:
@@ -88,5 +89,6 @@ def conventional_step(cp, cs, k: int, torque_ref: float, smp, vdc: float, omega_
     t_est = torque_estimate(cp.model.pp, psi, i1)
     vec, c_t, c_psi, sec = decide(cp, cs, t_est, psi, torque_ref, smp.flux_ref)
     write_single(plan_out, cp.ts, vec)
-    log_decision(log_row, k * cp.ts + smp.t[0], (k + cp.delay) * cp.ts, torque_ref, t_est, abs(psi), t_est,
-                 abs(psi), c_t, c_psi, sec, vec, cp.ts if vec != 0 else 0.0, i1, i1)
+    mag = magnitude(psi)
+    log_decision(log_row, k * cp.ts + smp.t[0], (k + cp.delay) * cp.ts, torque_ref, t_est, mag, t_est,
+                 mag, c_t, c_psi, sec, vec, cp.ts if vec != 0 else 0.0, i1, i1)

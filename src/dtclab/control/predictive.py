@@ -33,7 +33,7 @@ from .estimators import (
     torque_estimate,
     plan_volt_seconds,
 )
-from ..model.propagation import stator_current
+from ..model.propagation import magnitude, stator_current
 from .hysteresis import decide, log_decision
 from .plan import write_single
 
@@ -73,5 +73,5 @@ def predictive_step(cp, cs, k: int, torque_ref: float, smp, vdc: float, omega_m:
     t_pred = torque_estimate(cp.model.pp, psi_p, i_p)
     vec, c_t, c_psi, sec = decide(cp, cs, t_pred, psi_p, torque_ref, smp.flux_ref)
     write_single(plan_out, cp.ts, vec)
-    log_decision(log_row, k * cp.ts + smp.t[smp.n - 1], (k + 1) * cp.ts, torque_ref, t_est, abs(psi), t_pred,
-                 abs(psi_p), c_t, c_psi, sec, vec, cp.ts if vec != 0 else 0.0, i1, i_p)
+    log_decision(log_row, k * cp.ts + smp.t[smp.n - 1], (k + 1) * cp.ts, torque_ref, t_est, magnitude(psi), t_pred,
+                 magnitude(psi_p), c_t, c_psi, sec, vec, cp.ts if vec != 0 else 0.0, i1, i_p)

@@ -103,8 +103,7 @@ def mean_angular_speed(t, x, w, stride: int = 1) -> float:
     stp = 0.0
     for q in range(0, n, stride):
         if q > 0:
-            z = x[q] * np.conj(prev)
-            ph += np.arctan2(z.imag, z.real)
+            ph += _small_angle(x[q] * np.conj(prev))
             prev = x[q]
         tq = t[q] - t[0]
         wq = w[q]
@@ -119,17 +118,31 @@ def mean_angular_speed(t, x, w, stride: int = 1) -> float:
     return (sw * stp - st * sp) / den
 
 
-@numba.njit(cache=True)
-def _next_rotation(prev: complex, omega: float, dt: float, t: float) -> complex:
-    """``e^{jωt}`` from ``e^{jω(t − dt)}``: a 7th-order Taylor step for small ``ω·dt`` (rounding
-    error ~1e-16 per step), an exact exponential otherwise."""
-    z = omega * dt
-    if abs(z) > 0.05:
-        return np.exp(1j * omega * t)
+#: Angles [rad] below which :func:`_rotation_step` and :func:`_small_angle` use their series.
+_SMALL_ANGLE = 0.05
+
+
+@numba.njit(cache=True, inline="always")
+def _rotation_step(z: float) -> complex:
+    """``e^{jz}`` for ``|z| <= 0.05`` [rad]: the 7th-order Taylor series (truncation < 1e-17)."""
     z2 = z * z
     c = 1.0 - z2 * (0.5 - z2 * (1.0 / 24.0 - z2 / 720.0))
     sn = z * (1.0 - z2 * (1.0 / 6.0 - z2 * (1.0 / 120.0 - z2 / 5040.0)))
-    return prev * complex(c, sn)
+    return complex(c, sn)
+
+
+@numba.njit(cache=True, inline="always")
+def _small_angle(z: complex) -> float:
+    """``arg z`` [rad]: ``atan(y/x)`` by its series through ``u¹³/13`` where ``x > 0`` and
+    ``|y| <= 0.05·x`` (the first term left out, ``u¹⁵/15``, is below 3e-20 of ``u``), else ``atan2``."""
+    x = z.real
+    y = z.imag
+    if x > 0.0 and abs(y) <= _SMALL_ANGLE * x:
+        u = y / x
+        u2 = u * u
+        return u * (1.0 - u2 * (1.0 / 3.0 - u2 * (1.0 / 5.0 - u2 * (1.0 / 7.0 - u2 * (1.0 / 9.0 - u2 * (
+            1.0 / 11.0 - u2 / 13.0))))))
+    return math.atan2(y, x)
 
 
 @numba.njit(cache=True)
@@ -150,6 +163,8 @@ def window_moments(t, w, torque, torque_ref, i_s, flux, flux_ref, omega1: float)
     s_i2 = 0.0
     s_i1 = 0j
     rot = np.empty(n, np.complex128)
+    dt_key = np.nan  # e^{jω₁t} from node to node: the step of the last spacing, while it recurs
+    step = 1.0 + 0j
     for q in range(n):
         wq = w[q]
         W += wq
@@ -157,7 +172,17 @@ def window_moments(t, w, torque, torque_ref, i_s, flux, flux_ref, omega1: float)
         s_ref += wq * torque_ref[q]
         s_f += wq * flux[q]
         s_i2 += wq * (i_s[q].real ** 2 + i_s[q].imag ** 2)
-        rot[q] = _next_rotation(rot[q - 1], omega1, t[q] - t[q - 1], t[q]) if q > 0 else np.exp(1j * omega1 * t[0])
+        if q == 0:
+            rot[q] = np.exp(1j * omega1 * t[0])
+        else:
+            dt = t[q] - t[q - 1]
+            if abs(omega1 * dt) > _SMALL_ANGLE:
+                rot[q] = np.exp(1j * omega1 * t[q])
+            else:
+                if dt != dt_key:
+                    dt_key = dt
+                    step = _rotation_step(omega1 * dt)
+                rot[q] = rot[q - 1] * step
         s_i1 += wq * i_s[q] * np.conj(rot[q])
     t_mean = s_t / W
     i1 = s_i1 / W

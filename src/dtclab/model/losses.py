@@ -151,9 +151,12 @@ def window_switching(m, seg, t_a: float, t_b: float, e_sw: float, dead_time: flo
             pole[x] = _pole(seg[0].state, x, seg[0].t, blank_end, blank_q)
     for i in range(1, n):
         r = seg[i]
+        changed = r.state ^ seg[i - 1].state
+        if changed == 0 and pole[0] == float(r.state >> 2) and pole[1] == float((r.state >> 1) & 1) \
+                and pole[2] == float(r.state & 1):
+            continue  # no command and every pole at its command: no blanking can end here either
         inside = t_a <= r.t < t_b
         i_s = stator_current(m, r.psi_s, r.psi_r)
-        changed = r.state ^ seg[i - 1].state
         for x in range(3):
             i_x = phase_current(i_s, x)
             if (changed >> (2 - x)) & 1:

@@ -1,0 +1,46 @@
+"""The borrowed view of the period loop (`engine/borrow.py`) and the node magnitude."""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from dtclab.common.records import SEGMENT_DTYPE
+from dtclab.engine.borrow import borrowed
+from dtclab.model.propagation import magnitude
+
+
+@numba.njit
+def _write_through(a, seg):
+    b = borrowed(a)
+    b[1] = 5.0
+    s = borrowed(seg)
+    s[2].dt = 7.0
+    s[0].psi_s = 1.0 + 2.0j
+    return b.shape[0] + s.shape[0], b[0]
+
+
+def test_a_borrowed_view_is_the_same_memory():
+    a = np.arange(4.0)
+    seg = np.zeros(3, SEGMENT_DTYPE)
+    n, first = _write_through(a, seg)
+    assert (n, first) == (7, 0.0)
+    assert a.tolist() == [0.0, 5.0, 2.0, 3.0]
+    assert seg["dt"].tolist() == [0.0, 0.0, 7.0] and seg["psi_s"][0] == 1.0 + 2.0j
+
+
+@numba.njit
+def _magnitudes(z):
+    out = np.empty(z.shape[0])
+    for q in range(z.shape[0]):
+        out[q] = magnitude(z[q])
+    return out
+
+
+def test_magnitude_is_abs_to_an_ulp():
+    rng = np.random.default_rng(3)
+    z = (rng.normal(size=20000) + 1j * rng.normal(size=20000)) * 10.0 ** rng.uniform(-6, 6, size=20000)
+    ref = np.array([math.hypot(v.real, v.imag) for v in z])
+    assert np.all(np.abs(_magnitudes(z) - ref) <= 2.0 * np.spacing(ref))
