@@ -118,8 +118,11 @@ def mean_angular_speed(t, x, w, stride: int = 1) -> float:
     return (sw * stp - st * sp) / den
 
 
-#: Angles [rad] below which :func:`_rotation_step` and :func:`_small_angle` use their series.
+#: ``|ω·dt|`` [rad] up to which :func:`_rotation_step` takes the series.
 _SMALL_ANGLE = 0.05
+#: ``|y/x|`` up to which :func:`_small_angle` takes the series: the flux turns by up to ~0.08 rad
+#: between two phase samples at 1300 rpm (an active vector turns it faster than its mean speed).
+_SMALL_RATIO = 0.1
 
 
 @numba.njit(cache=True, inline="always")
@@ -133,15 +136,16 @@ def _rotation_step(z: float) -> complex:
 
 @numba.njit(cache=True, inline="always")
 def _small_angle(z: complex) -> float:
-    """``arg z`` [rad]: ``atan(y/x)`` by its series through ``u¹³/13`` where ``x > 0`` and
-    ``|y| <= 0.05·x`` (the first term left out, ``u¹⁵/15``, is below 3e-20 of ``u``), else ``atan2``."""
+    """``arg z`` [rad]: ``atan(u)``, ``u = y/x``, by its series through ``u¹⁹/19`` where ``x > 0``
+    and ``|u| <= 0.1`` (the first term left out, ``u²¹/21``, is below 5e-22 of ``u``: the sum is
+    ``atan2``'s to rounding), else ``atan2``."""
     x = z.real
     y = z.imag
-    if x > 0.0 and abs(y) <= _SMALL_ANGLE * x:
+    if x > 0.0 and abs(y) <= _SMALL_RATIO * x:
         u = y / x
-        u2 = u * u
-        return u * (1.0 - u2 * (1.0 / 3.0 - u2 * (1.0 / 5.0 - u2 * (1.0 / 7.0 - u2 * (1.0 / 9.0 - u2 * (
-            1.0 / 11.0 - u2 / 13.0))))))
+        v = u * u
+        return u * (1.0 - v * (1.0 / 3.0 - v * (1.0 / 5.0 - v * (1.0 / 7.0 - v * (1.0 / 9.0 - v * (
+            1.0 / 11.0 - v * (1.0 / 13.0 - v * (1.0 / 15.0 - v * (1.0 / 17.0 - v / 19.0)))))))))
     return math.atan2(y, x)
 
 
@@ -163,8 +167,6 @@ def window_moments(t, w, torque, torque_ref, i_s, flux, flux_ref, omega1: float)
     s_i2 = 0.0
     s_i1 = 0j
     rot = np.empty(n, np.complex128)
-    dt_key = np.nan  # e^{jω₁t} from node to node: the step of the last spacing, while it recurs
-    step = 1.0 + 0j
     for q in range(n):
         wq = w[q]
         W += wq
@@ -178,11 +180,8 @@ def window_moments(t, w, torque, torque_ref, i_s, flux, flux_ref, omega1: float)
             dt = t[q] - t[q - 1]
             if abs(omega1 * dt) > _SMALL_ANGLE:
                 rot[q] = np.exp(1j * omega1 * t[q])
-            else:
-                if dt != dt_key:
-                    dt_key = dt
-                    step = _rotation_step(omega1 * dt)
-                rot[q] = rot[q - 1] * step
+            else:  # a 7th-order Taylor step (rounding ~1e-16 per step)
+                rot[q] = rot[q - 1] * _rotation_step(omega1 * dt)
         s_i1 += wq * i_s[q] * np.conj(rot[q])
     t_mean = s_t / W
     i1 = s_i1 / W

@@ -1,4 +1,5 @@
-"""The borrowed view of the period loop (`engine/borrow.py`) and the node magnitude."""
+"""Helpers of the speed work: the borrowed view of the period loop (`engine/borrow.py`), the node
+magnitude and the metrics' phase series."""
 
 from __future__ import annotations
 
@@ -44,3 +45,22 @@ def test_magnitude_is_abs_to_an_ulp():
     z = (rng.normal(size=20000) + 1j * rng.normal(size=20000)) * 10.0 ** rng.uniform(-6, 6, size=20000)
     ref = np.array([math.hypot(v.real, v.imag) for v in z])
     assert np.all(np.abs(_magnitudes(z) - ref) <= 2.0 * np.spacing(ref))
+
+
+def test_the_phase_series_is_atan2_to_rounding():
+    """The metrics' flux-phase increments (``metrics._small_angle``): the series where |y/x| <= 0.1,
+    atan2 beyond — within 2 ulp of ``math.atan2`` over the whole plane."""
+    from dtclab.engine.metrics import _small_angle
+
+    @numba.njit
+    def angles(z):
+        out = np.empty(z.shape[0])
+        for q in range(z.shape[0]):
+            out[q] = _small_angle(z[q])
+        return out
+
+    rng = np.random.default_rng(5)
+    theta = np.concatenate([rng.uniform(-0.11, 0.11, 20000), rng.uniform(-np.pi, np.pi, 2000), [0.0, 0.1, -0.1]])
+    z = np.exp(1j * theta) * 10.0 ** rng.uniform(-3, 3, theta.size)
+    ref = np.array([math.atan2(v.imag, v.real) for v in z])
+    assert np.all(np.abs(angles(z) - ref) <= 2.0 * np.spacing(np.abs(ref)) + 1e-300)
