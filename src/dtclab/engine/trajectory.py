@@ -77,9 +77,10 @@ def evaluate_at(m, seg, times):
 @numba.njit(cache=True)
 def sub_intervals(m, seg, t_a: float, t_b: float) -> int:
     """Quadrature sub-intervals on ``[t_a, t_b]`` (:func:`gauss_nodes` puts its nodes on each):
-    every segment split until ``ρ·h <= 0.25``."""
+    every segment split until ``ρ·h <= 0.25`` (:func:`_pieces`)."""
     w_key = np.nan
     hmax = 0.0
+    inv = 0.0
     count = 0
     for i in range(seg.shape[0]):
         lo = max(seg[i].t, t_a)
@@ -88,8 +89,18 @@ def sub_intervals(m, seg, t_a: float, t_b: float) -> int:
             if seg[i].omega_e != w_key:
                 w_key = seg[i].omega_e
                 hmax = _H_RHO / spectral_bound(m, w_key)
-            count += int(np.ceil((hi - lo) / hmax))
+                inv = 1.0 / hmax
+            count += _pieces(hi - lo, hmax, inv)
     return count
+
+
+@numba.njit(cache=True, inline="always")
+def _pieces(length: float, hmax: float, inv: float) -> int:
+    """``ceil(length / hmax)``, the sub-intervals of a segment; without the division where the
+    product with ``inv = 1/hmax`` (within 2 ulp of the quotient) is clearly at most 1."""
+    if length * inv <= 1.0 - 1e-9:
+        return 1
+    return int(np.ceil(length / hmax))
 
 
 @numba.njit(cache=True)
@@ -130,6 +141,8 @@ def gauss_nodes(m, seg, t_a: float, t_b: float, gx, gw):
     gain = (0j, 0j)
     md = modes(m, 0.0)
     tol = 0.0
+    hmax = 0.0
+    inv = 0.0
     q = 0
     for i in range(nseg):
         r = seg[i]
@@ -140,14 +153,15 @@ def gauss_nodes(m, seg, t_a: float, t_b: float, gx, gw):
         if r.omega_e != w_key:
             w_key = r.omega_e
             hmax = _H_RHO / spectral_bound(m, w_key)
+            inv = 1.0 / hmax
             gain = equilibrium_gain(m, w_key)
             md = modes(m, w_key)
             tol = reuse_tolerance(m, w_key)
             key_off[:] = np.nan
-        nsub = int(np.ceil((hi - lo) / hmax))
-        h = (hi - lo) / nsub
+        nsub = _pieces(hi - lo, hmax, inv)
+        h = (hi - lo) / nsub if nsub > 1 else hi - lo  # (x / 1 is x: the same lengths without the division)
         inside = lo == r.t and hi == r.t + r.dt
-        hp = r.dt / nsub if inside else h  # the sub-interval length of the node matrices
+        hp = (r.dt / nsub if nsub > 1 else r.dt) if inside else h  # the sub-interval length of the node matrices
         u = r.u
         eq_s = gain[0] * u  # x(τ) = x_eq + Φ(τ)(x_0 − x_eq): the deviation is fixed per segment
         eq_r = gain[1] * u
