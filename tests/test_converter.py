@@ -376,6 +376,20 @@ def test_min_pulse_leaves_no_short_leg_pulse_in_random_plans():
     assert sum(int((iv < mp).sum()) for iv in leg_intervals(raw)) > 100
 
 
+@pytest.mark.parametrize("kind", ["conventional", "predictive"])
+def test_min_pulse_leaves_one_state_plans_unchanged(kind):
+    """Hysteresis DTC commands one state per period, so every pulse lasts at least a period
+    (≥ 4·min_pulse): with the largest allowed min_pulse and dead time the run is the run without
+    the minimum pulse, segment for segment, and each executed plan is its issued state."""
+    kw = {"control.kind": kind, "operation.duration": 0.02, "operation.settle": 0.01, "control.ts": 133e-6,
+          "inverter.dead_time": 2e-6, "inverter.threshold_voltage": 1.0}
+    ref = dtclab.simulate(scenario(**kw))
+    res = dtclab.simulate(scenario(**kw, **{"inverter.min_pulse": 0.999 * 133e-6 / 4}))
+    for field in ("state", "t", "dt", "psi_s", "psi_r", "u"):
+        assert np.array_equal(res.segments[field], ref.segments[field]), field
+    assert np.all(res.plans["n"][1:-1] == 1) and np.all(res.plans["dur"][1:-1, 0] == 133e-6)
+
+
 def test_min_pulse_leaves_an_svm_run_whose_legs_have_long_pulses_unchanged():
     """DTC-SVM at 100 rpm: segments as short as 1.1 µs, every leg's pulse ≥ 59 µs. With
     min_pulse = 2 µs the run is the run without it, segment for segment."""

@@ -62,6 +62,10 @@ def drop_short_pulses(plan, ts: float, min_pulse: float, state_before: int) -> N
     Durations are read as the engine reads them (each clipped to the period, the last segment
     taking what is left of it); empty segments are removed.
     """
+    if plan.n == 1:  # one state for the whole period (ts > 4·min_pulse, validated): nothing to drop
+        plan.vec[0] = VECTOR_OF_STATE[resolve_state(plan.vec[0], state_before)]
+        plan.dur[0] = ts  # (the last segment fills the period)
+        return
     # the commanded states, zero vectors resolved, empty segments dropped
     m = 0
     t_in = 0.0
@@ -81,7 +85,7 @@ def drop_short_pulses(plan, ts: float, min_pulse: float, state_before: int) -> N
         plan.dur[0] = ts
         plan.n = 1
         return
-    if m == 1:  # one state for the whole period (>= min_pulse, validated): every pulse it begins is kept
+    if m == 1:  # (the same, after empty segments)
         plan.vec[0] = VECTOR_OF_STATE[plan.vec[0]]
         plan.n = 1
         return
