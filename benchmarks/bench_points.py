@@ -136,9 +136,9 @@ def main() -> None:
     dtclab.keep_freed_memory()  # as the sweep workers run (dtclab.common.allocator)
 
     speeds = [50.0 + 1350.0 * i / 49 for i in range(50)]
-    print("part 1: one sweep point (0.2 s run) per controller, best of", args.repeat,
+    print("part 1: one sweep point (0.2 s run) per controller, best of", args.repeat, "rounds over all kinds in turn",
           "| the compiled loop alone at 1300 rpm (no metrics)")
-    ref = ref_loop = None
+    jobs = {}
     for label, over in KINDS:
         axes = {"operation.speed_rpm": speeds, "control.kind": [label.split()[0]]}
         axes.update({k: [v] for k, v in over.items()})
@@ -147,14 +147,19 @@ def main() -> None:
         _warm_up(sweep.base)
         items = [(p.index, p.key, p.overrides) for p in sweep.points]
         compute_points(sweep.base, items[:2])
-        per_point = _best(lambda sweep=sweep, items=items: compute_points(sweep.base, items), args.repeat) / len(items)
+        jobs[label] = (sweep, items, _scenario(label, over))
+    point = {label: float("inf") for label in jobs}
+    loop = dict(point)
+    for _ in range(args.repeat):  # every kind once per round: a burst of host load hits all rows alike
+        for label, (sweep, items, sc) in jobs.items():
+            point[label] = min(point[label], _best(lambda: compute_points(sweep.base, items), 1) / len(items))
+            loop[label] = min(loop[label], _loop_cost(sc, 1))
+    ref, ref_loop = point["conventional"], loop["conventional"]
+    for label, (sweep, _, _) in jobs.items():
         periods = sweep.points[0].periods
-        loop = _loop_cost(_scenario(label, over), args.repeat)
-        ref = ref or per_point
-        ref_loop = ref_loop or loop
-        print(f"  {label:12s}: {per_point * 1e3:6.3f} ms per point, {per_point / periods * 1e6:5.2f} us per period "
-              f"({per_point / ref:5.2f}x conventional) | loop {loop * 1e9:7.1f} ns per period "
-              f"({loop / ref_loop:5.2f}x conventional)")
+        print(f"  {label:12s}: {point[label] * 1e3:6.3f} ms per point, {point[label] / periods * 1e6:5.2f} us per "
+              f"period ({point[label] / ref:5.2f}x conventional) | loop {loop[label] * 1e9:7.1f} ns per period "
+              f"({loop[label] / ref_loop:5.2f}x conventional)")
 
     print("part 1b: user controllers of examples/ against the built-in mptc (N = 1), 1300 rpm, best of", args.repeat)
     compiled = _example("mpc_controller").COMPILED_MPC
