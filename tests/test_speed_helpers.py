@@ -10,6 +10,7 @@ import numpy as np
 
 from dtclab.common.records import SEGMENT_DTYPE
 from dtclab.engine.borrow import borrowed
+from dtclab.engine.metrics import _small_angle
 from dtclab.model.propagation import magnitude
 
 
@@ -33,10 +34,11 @@ def test_a_borrowed_view_is_the_same_memory():
 
 
 @numba.njit
-def _magnitudes(z):
+def _each(z, which: int):
+    """``magnitude`` (0) or ``metrics._small_angle`` (1) of every element, compiled as they run."""
     out = np.empty(z.shape[0])
     for q in range(z.shape[0]):
-        out[q] = magnitude(z[q])
+        out[q] = magnitude(z[q]) if which == 0 else _small_angle(z[q])
     return out
 
 
@@ -44,23 +46,14 @@ def test_magnitude_is_abs_to_an_ulp():
     rng = np.random.default_rng(3)
     z = (rng.normal(size=20000) + 1j * rng.normal(size=20000)) * 10.0 ** rng.uniform(-6, 6, size=20000)
     ref = np.array([math.hypot(v.real, v.imag) for v in z])
-    assert np.all(np.abs(_magnitudes(z) - ref) <= 2.0 * np.spacing(ref))
+    assert np.all(np.abs(_each(z, 0) - ref) <= 2.0 * np.spacing(ref))
 
 
 def test_the_phase_series_is_atan2_to_rounding():
     """The metrics' flux-phase increments (``metrics._small_angle``): the series where |y/x| <= 0.1,
     atan2 beyond — within 2 ulp of ``math.atan2`` over the whole plane."""
-    from dtclab.engine.metrics import _small_angle
-
-    @numba.njit
-    def angles(z):
-        out = np.empty(z.shape[0])
-        for q in range(z.shape[0]):
-            out[q] = _small_angle(z[q])
-        return out
-
     rng = np.random.default_rng(5)
     theta = np.concatenate([rng.uniform(-0.11, 0.11, 20000), rng.uniform(-np.pi, np.pi, 2000), [0.0, 0.1, -0.1]])
     z = np.exp(1j * theta) * 10.0 ** rng.uniform(-3, 3, theta.size)
     ref = np.array([math.atan2(v.imag, v.real) for v in z])
-    assert np.all(np.abs(angles(z) - ref) <= 2.0 * np.spacing(np.abs(ref)) + 1e-300)
+    assert np.all(np.abs(_each(z, 1) - ref) <= 2.0 * np.spacing(np.abs(ref)) + 1e-300)
