@@ -171,14 +171,17 @@ def gauss_nodes(m, seg, t_a: float, t_b: float, gx, gw):
             a = lo + s * h
             off = s * hp if inside else a - r.t
             c = -1
-            twice = -1
             for slot in range(_SLOTS):
                 if abs(off - key_off[slot]) <= tol and abs(hp - key_len[slot]) <= tol:
                     c = slot
                     break
-                if twice < 0 and off == 0.0 and key_off[slot] == 0.0 and abs(hp - 2.0 * key_len[slot]) <= tol:
-                    twice = slot
             if c < 0:
+                twice = -1
+                if off == 0.0:
+                    for slot in range(_SLOTS):
+                        if key_off[slot] == 0.0 and abs(hp - 2.0 * key_len[slot]) <= tol:
+                            twice = slot
+                            break
                 c = victim
                 victim = (victim + 1) % _SLOTS
                 if twice >= 0:  # Φ(2τ) = Φ(τ)²: the first node and the node spacing of a twice-as-long piece
