@@ -39,6 +39,9 @@ import numba
 
 _A = complex(-0.5, math.sqrt(3.0) / 2.0)  # e^{j2π/3}
 _A2 = complex(-0.5, -math.sqrt(3.0) / 2.0)  # e^{−j2π/3} = a²
+#: 1, a, a·a of :func:`pole_voltage` (a·a as the product, which is 1 ulp off ``_A2``: the
+#: products it always used)
+_ROTATIONS = (1.0 + 0j, (1.0 + 0j) * _A, (1.0 + 0j) * _A * _A)
 
 
 class InverterParams(NamedTuple):
@@ -136,9 +139,7 @@ def pole_voltage(p, v_th: float, vdc: float, t: float) -> complex:
     the commanded state ``p.switch_state``."""
     st = p.switch_state
     acc = 0j
-    rot = 1.0 + 0j
     for x in range(3):
         q = p.blank_q[x] if p.blank_end[x] > t else float((st >> (2 - x)) & 1)
-        acc += rot * (vdc * q - v_th * p.sign[x])
-        rot = rot * _A
+        acc += _ROTATIONS[x] * (vdc * q - v_th * p.sign[x])
     return (2.0 / 3.0) * acc
