@@ -9,7 +9,7 @@ the two measured in turn. The process keeps its freed memory (:func:`dtclab.keep
 as the ``dtclab`` command and the sweep workers do); a child process repeats the real-inverter
 comparison with the C library's default allocator, whose page faults depend on the order of runs.
 
-    python benchmarks/bench_core.py [--seconds 1.0] [--repeat 5] [--default-allocator] [--inverter-only]
+    python benchmarks/bench_core.py [--seconds 1.0] [--repeat 5] [--rounds 5] [--default-allocator] [--inverter-only]
 """
 
 from __future__ import annotations
@@ -74,10 +74,11 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--default-allocator", action="store_true", help="leave the C library's allocator as it is")
     ap.add_argument("--inverter-only", action="store_true", help="only the real-inverter comparison")
+    ap.add_argument("--rounds", type=int, default=5, help="rounds of the real-inverter comparison")
     args = ap.parse_args()
     allocator = "default allocator" if args.default_allocator or not dtclab.keep_freed_memory() else "freed memory kept"
     if args.inverter_only:
-        real_inverter_cost(args.seconds, args.repeat, allocator)
+        real_inverter_cost(args.seconds, args.repeat, allocator, args.rounds)
         return
     sc = dtclab.load_scenario(None, {"output.dt": 0.0, "operation.duration": args.seconds,
                                      "operation.settle": 0.1 * args.seconds}).resolved()
@@ -112,10 +113,10 @@ def main() -> None:
     print(f"ratio RK4 / dtclab  : {rk4 / ours:8.1f}")
     print(f"ripple factor       : dtclab {res.metrics['ripple_factor']:.4f}, RK4 {delta_rk4:.4f} "
           f"(RK4 switches only at 1 us steps, so it tracks the exact result closely here)")
-    real_inverter_cost(args.seconds, args.repeat, allocator)
+    real_inverter_cost(args.seconds, args.repeat, allocator, args.rounds)
     if not args.default_allocator:
         subprocess.run([sys.executable, __file__, "--inverter-only", "--default-allocator", "--seconds",
-                        str(args.seconds), "--repeat", str(args.repeat)], check=True)
+                        str(args.seconds), "--repeat", str(args.repeat), "--rounds", str(args.rounds)], check=True)
 
 
 REAL_INVERTER = {"inverter.dead_time": 2e-6, "inverter.threshold_voltage": 1.0, "inverter.on_resistance": 0.01,
@@ -135,21 +136,36 @@ def _best_in_turn(fns: dict, repeat: int) -> dict:
     return best
 
 
-def real_inverter_cost(seconds: float, repeat: int, allocator: str) -> None:
-    """Per-period cost of dead time and drops on conventional DTC, against the ideal inverter."""
+#: The issue's bound on the real inverter's cost per period, ideal = 1 (issue #11).
+REAL_INVERTER_TARGET = 1.5
+
+
+def real_inverter_cost(seconds: float, repeat: int, allocator: str, rounds: int) -> None:
+    """Per-period cost of dead time and drops on conventional DTC, against the ideal inverter:
+    ``rounds`` rounds, each the best of ``repeat`` runs of the ideal and the real inverter in
+    turn; the verdict is the median round's ratio against :data:`REAL_INVERTER_TARGET` (one round
+    that a burst of host load hit does not decide it, and every round is printed)."""
     doc = {"output.dt": 0.0, "operation.duration": seconds, "operation.settle": 0.1 * seconds}
     ideal = dtclab.load_scenario(None, doc).resolved()
     real = dtclab.load_scenario(None, {**doc, **REAL_INVERTER}).resolved()
-    loop = _best_in_turn({"ideal": lambda: _run_compiled(_Run(ideal, 3), None),
-                          "real": lambda: _run_compiled(_Run(real, 3), None)}, repeat)
-    whole = _best_in_turn({"ideal": lambda: dtclab.simulate(ideal), "real": lambda: dtclab.simulate(real)}, repeat)
     n = ideal.n_periods
-    res = dtclab.simulate(real)
     print(f"real inverter (t_d 2 us, v_th 1 V, R_on, min pulse), conventional DTC, {n} periods, {allocator}:")
-    print(f"  period loop         : ideal {loop['ideal'] / n * 1e9:6.0f} ns, real {loop['real'] / n * 1e9:6.0f} ns "
-          f"per period, ratio {loop['real'] / loop['ideal']:.2f} (target <= 1.5)")
-    print(f"  run with metrics    : ideal {whole['ideal'] / n * 1e9:6.0f} ns, real {whole['real'] / n * 1e9:6.0f} ns "
-          f"per period, ratio {whole['real'] / whole['ideal']:.2f} (target <= 1.5)")
+    ratios = {"period loop": [], "run with metrics": []}
+    for r in range(rounds):
+        loop = _best_in_turn({"ideal": lambda: _run_compiled(_Run(ideal, 3), None),
+                              "real": lambda: _run_compiled(_Run(real, 3), None)}, repeat)
+        whole = _best_in_turn({"ideal": lambda: dtclab.simulate(ideal), "real": lambda: dtclab.simulate(real)},
+                              repeat)
+        for name, t in (("period loop", loop), ("run with metrics", whole)):
+            ratios[name].append(t["real"] / t["ideal"])
+            print(f"  round {r + 1}, {name:16s}: ideal {t['ideal'] / n * 1e9:5.0f} ns, real {t['real'] / n * 1e9:5.0f} ns "
+                  f"per period, ratio {t['real'] / t['ideal']:.2f}")
+    for name, values in ratios.items():
+        med = float(np.median(values))
+        verdict = "meets" if med <= REAL_INVERTER_TARGET else "misses"
+        print(f"  {name:16s}: median ratio {med:.2f} over {rounds} rounds (range {min(values):.2f}-{max(values):.2f}): "
+              f"{verdict} the target <= {REAL_INVERTER_TARGET}")
+    res = dtclab.simulate(real)
     print(f"  segments per period : {res.segments.size / n:.2f} (ideal 1: each commutation adds an end of blanking)")
 
 
