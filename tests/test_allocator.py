@@ -24,9 +24,10 @@ GLIBC = sys.platform.startswith("linux") and "glibc" in " ".join(__import__("pla
 @pytest.mark.skipif(not GLIBC, reason="the thresholds are glibc's")
 def test_runs_after_it_touch_no_fresh_pages():
     """1 s runs of the ideal and a dead-time inverter in turn, in a child process (the setting
-    cannot leak out of it): with the thresholds fixed, the runs after the first pair fault in
-    (almost) no fresh pages. Measured on this machine: 0–1 per run with it, 790–1,120 per run
-    without it (glibc 2.36's adaptive thresholds), counted with getrusage as here."""
+    cannot leak out of it): with the thresholds fixed, the runs after the first three fault in
+    (almost) no fresh pages. Measured on this machine: 0–1 per run with it (the first three:
+    ~9,800, ~440, ~40 while the heap grows), 790–1,120 per run without it (glibc 2.36's adaptive
+    thresholds), counted with getrusage as here."""
     child = textwrap.dedent("""
         import resource, dtclab
         assert dtclab.keep_freed_memory()
@@ -39,11 +40,11 @@ def test_runs_after_it_touch_no_fresh_pages():
             f0 = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
             dtclab.simulate(sc)
             faults.append(resource.getrusage(resource.RUSAGE_SELF).ru_minflt - f0)
-        print(*faults[2:])
+        print(*faults[3:])
     """)
     out = subprocess.run([sys.executable, "-c", child], capture_output=True, text=True, timeout=600, check=True)
     late = [int(v) for v in out.stdout.split()]
-    assert len(late) == 6 and max(late) < 100, out.stdout
+    assert len(late) == 5 and max(late) < 10, out.stdout
 
 
 def test_it_is_public():
