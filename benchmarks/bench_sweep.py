@@ -21,7 +21,9 @@ speeds spread over 50–1400 rpm), each timed whole (pool, store, commits, parqu
 (``compute_points`` in this process). A line through the two sweep times gives the sweep's fixed
 cost (intercept) and its cost per point (slope); the fixed cost's share of a 100,000-point sweep and
 that sweep's extrapolated wall time (fixed cost + 100,000 × slope) are printed, with the bare
-per-point cost / 2 (two cores, no overhead at all) as the floor.
+per-point cost / 2 (two cores, no overhead at all) as the floor. This process keeps its freed
+memory as the workers do (:func:`dtclab.keep_freed_memory`), so that the bare reference is
+measured like them.
 
     python benchmarks/bench_sweep.py [--points 200] [--repeat 5]
     python benchmarks/bench_sweep.py --throughput [--points 500] [--repeat 3]
@@ -36,6 +38,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from dtclab.common.allocator import keep_freed_memory
 from dtclab.runs.sweep import _warm_up, compute_points, run_sweep
 from dtclab.input.sweepspec import load_sweep
 
@@ -64,6 +67,7 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--throughput", action="store_true", help="fixed cost and points/s of a large sweep")
     args = ap.parse_args()
+    keep_freed_memory()  # the bare reference in this process runs as the workers do (dtclab.common.allocator)
     if args.throughput:
         throughput(args.points, args.repeat)
         return
