@@ -145,9 +145,9 @@ def test_simulated_metrics_match_brute_force_integration(kind, delay):
 
 def test_commutations_and_reference_at_nodes_count_as_defined():
     """Leg commutations in a half-open window (bits that differ between consecutive switching
-    states) and the piecewise-constant reference at node times, against direct definitions."""
+    states) and the piecewise-constant references (T*, ψ*) at node times, against direct definitions."""
     from dtclab.common.records import SEGMENT_DTYPE
-    from dtclab.engine.metrics import reference_at
+    from dtclab.engine.metrics import window_moments
     from dtclab.model.losses import window_switching
     from dtclab.model.machine import machine_preset
 
@@ -163,6 +163,16 @@ def test_commutations_and_reference_at_nodes_count_as_defined():
     assert window_switching(m, seg, t_a, t_b, 0.0, 2e-6)[0] == expected  # dead time moves energy, not counts
     assert expected > 0
 
+    # the reference as window_moments reads it at the nodes: with T = 0, mean(T*) and mean(T*²) are
+    # the weighted means of the values in force at each node time
     ref_times, ref_values = np.array([0.0, 0.01, 0.02]), np.array([5.0, -3.0, 7.0])
     t = np.array([0.0, 0.005, 0.01 - 1e-12, 0.01, 0.015, 0.02, 0.5])
-    assert list(reference_at(ref_times, ref_values, t)) == [5.0, 5.0, 5.0, -3.0, -3.0, 7.0, 7.0]
+    w = np.array([1.0, 2.0, 4.0, 8.0, 16.0, 32.0, 64.0])
+    at_nodes = np.array([5.0, 5.0, 5.0, -3.0, -3.0, 7.0, 7.0])
+    flux_times, flux_values = np.array([0.0, 0.012]), np.array([0.9, 0.5])
+    flux_at_nodes = np.array([0.9, 0.9, 0.9, 0.9, 0.5, 0.5, 0.5])
+    moments = window_moments(t, w, np.zeros(7), ref_times, ref_values, np.zeros(7, complex), np.zeros(7),
+                             flux_times, flux_values, 0.0)
+    assert moments[1] == pytest.approx(np.average(at_nodes, weights=w), rel=1e-15)
+    assert moments[3] == pytest.approx(np.average(at_nodes ** 2, weights=w), rel=1e-15)
+    assert moments[5] == pytest.approx(np.average(flux_at_nodes ** 2, weights=w), rel=1e-15)

@@ -149,16 +149,40 @@ def _small_angle(z: complex) -> float:
     return math.atan2(y, x)
 
 
+@numba.njit(cache=True, inline="always")
+def _rotation(q: int, prev: complex, t, omega1: float) -> complex:
+    """``e^{jω₁t_q}`` from node ``q − 1``'s ``prev``: the exponential at the first node and after a
+    step beyond 0.05 rad, a 7th-order Taylor step otherwise (rounding ~1e-16 per step)."""
+    if q == 0:
+        return np.exp(1j * omega1 * t[0])
+    dt = t[q] - t[q - 1]
+    if abs(omega1 * dt) > _SMALL_ANGLE:
+        return np.exp(1j * omega1 * t[q])
+    return prev * _rotation_step(omega1 * dt)
+
+
+@numba.njit(cache=True, inline="always")
+def _advance_to(times, i: int, tq: float) -> int:
+    """The index of the piecewise-constant schedule ``times`` in force at ``tq`` [s], walking on
+    from ``i`` (the nodes are sorted): entry ``i`` holds from ``times[i]``."""
+    while i + 1 < times.shape[0] and times[i + 1] <= tq:
+        i += 1
+    return i
+
+
 @numba.njit(cache=True)
-def window_moments(t, w, torque, torque_ref, i_s, flux, flux_ref, omega1: float):
+def window_moments(t, w, torque, ref_times, ref_values, i_s, flux, flux_times, flux_values, omega1: float):
     """Time averages over the window from quadrature nodes (weights ``w`` sum to the window).
 
     Returns ``(T_mean, T_ref_mean, var_T, mse_T, flux_mean, mse_flux, mean_i2, I1, mse_ripple)``:
     means of T, T*, (T − T_mean)², (T − T*)², |ψ_s|, (|ψ_s| − ψ*)², |i_s|², the fundamental
-    amplitude ``I_1 = mean(i_s e^{−jω₁t})`` and ``mean|i_s − I_1 e^{jω₁t}|²``; ``flux_ref`` holds
-    ψ* at the nodes, or one value for all.
+    amplitude ``I_1 = mean(i_s e^{−jω₁t})`` and ``mean|i_s − I_1 e^{jω₁t}|²``. T* and ψ* are
+    piecewise constant, ``values[i]`` from ``times[i]`` (``flux_times`` empty:
+    ψ* is ``flux_values[0]`` throughout), read at the nodes as the passes walk them; the rotation
+    ``e^{jω₁t}`` is recomputed in the second pass by the same steps (the same values): two passes
+    over the node arrays and nothing written, so that long windows stay in the caches.
     """
-    one = flux_ref.shape[0] == 1
+    one = flux_times.shape[0] == 0
     n = t.shape[0]
     W = 0.0
     s_t = 0.0
@@ -166,35 +190,37 @@ def window_moments(t, w, torque, torque_ref, i_s, flux, flux_ref, omega1: float)
     s_f = 0.0
     s_i2 = 0.0
     s_i1 = 0j
-    rot = np.empty(n, np.complex128)
+    rot = 1.0 + 0j
+    i_ref = 0
     for q in range(n):
         wq = w[q]
+        i_ref = _advance_to(ref_times, i_ref, t[q])
         W += wq
         s_t += wq * torque[q]
-        s_ref += wq * torque_ref[q]
+        s_ref += wq * ref_values[i_ref]
         s_f += wq * flux[q]
         s_i2 += wq * (i_s[q].real ** 2 + i_s[q].imag ** 2)
-        if q == 0:
-            rot[q] = np.exp(1j * omega1 * t[0])
-        else:
-            dt = t[q] - t[q - 1]
-            if abs(omega1 * dt) > _SMALL_ANGLE:
-                rot[q] = np.exp(1j * omega1 * t[q])
-            else:  # a 7th-order Taylor step (rounding ~1e-16 per step)
-                rot[q] = rot[q - 1] * _rotation_step(omega1 * dt)
-        s_i1 += wq * i_s[q] * np.conj(rot[q])
+        rot = _rotation(q, rot, t, omega1)
+        s_i1 += wq * i_s[q] * np.conj(rot)
     t_mean = s_t / W
     i1 = s_i1 / W
     var_t = 0.0
     mse_t = 0.0
     mse_f = 0.0
     mse_r = 0.0
+    rot = 1.0 + 0j
+    i_ref = 0
+    i_flux = 0
     for q in range(n):
         wq = w[q]
+        i_ref = _advance_to(ref_times, i_ref, t[q])
+        if not one:
+            i_flux = _advance_to(flux_times, i_flux, t[q])
+        rot = _rotation(q, rot, t, omega1)
         var_t += wq * (torque[q] - t_mean) ** 2
-        mse_t += wq * (torque[q] - torque_ref[q]) ** 2
-        mse_f += wq * (flux[q] - flux_ref[0 if one else q]) ** 2
-        d = i_s[q] - i1 * rot[q]
+        mse_t += wq * (torque[q] - ref_values[i_ref]) ** 2
+        mse_f += wq * (flux[q] - flux_values[i_flux]) ** 2
+        d = i_s[q] - i1 * rot
         mse_r += wq * (d.real ** 2 + d.imag ** 2)
     return (t_mean, s_ref / W, var_t / W, mse_t / W, s_f / W, mse_f / W, s_i2 / W, i1, mse_r / W)
 
@@ -231,7 +257,9 @@ def metrics_from_samples(t: np.ndarray, w: np.ndarray, torque: np.ndarray, torqu
     """
     omega1 = mean_angular_speed(t, psi_s, w, phase_stride)
     flux_ref = np.asarray(flux_ref, dtype=np.float64).reshape(-1)
-    moments = window_moments(t, w, torque, torque_ref, i_s, np.abs(psi_s) if flux is None else flux, flux_ref, omega1)
+    flux_times = _NO_TIMES if flux_ref.size == 1 else t  # ψ* at the nodes: the schedule of its node values
+    moments = window_moments(t, w, torque, t, np.asarray(torque_ref, dtype=np.float64), i_s,
+                             np.abs(psi_s) if flux is None else flux, flux_times, flux_ref, omega1)
     return _metric_table(omega1, moments, commutations, window, switching_energy_j, conduction_energy_j)
 
 
@@ -263,34 +291,20 @@ def _metric_table(omega1: float, moments: tuple, commutations: int, window: floa
 
 
 @numba.njit(cache=True)
-def reference_at(ref_times, ref_values, t):
-    """The piecewise-constant reference (``ref_values[i]`` from ``ref_times[i]``) at sorted ``t``."""
-    out = np.empty(t.shape[0])
-    i = 0
-    for q in range(t.shape[0]):
-        while i + 1 < ref_times.shape[0] and ref_times[i + 1] <= t[q]:
-            i += 1
-        out[q] = ref_values[i]
-    return out
-
-
-@numba.njit(cache=True)
 def window_integrals(m, seg, t_a: float, t_b: float, gx, gw, ref_times, ref_values, flux_times, flux_values,
                      losses):
     """Everything :func:`compute_metrics` integrates over ``[t_a, t_b]``, in one compiled call: the
     quadrature nodes (:func:`~dtclab.engine.trajectory.gauss_nodes`), ω₁ (:func:`mean_angular_speed`,
-    one phase sample per sub-interval), the moments (:func:`window_moments`) against the torque
-    reference and ψ* at the nodes (:func:`reference_at`; ``flux_times`` empty: ψ* is
-    ``flux_values[0]`` throughout) and the inverter's commutations, switching and conduction energy
+    one phase sample per sub-interval), the moments (:func:`window_moments`) against the
+    piecewise-constant torque reference and ψ* (``flux_times`` empty: ψ* is ``flux_values[0]``
+    throughout) and the inverter's commutations, switching and conduction energy
     from the device model ``losses`` (:func:`~dtclab.model.losses.inverter_losses`).
 
     Returns ``(ω₁, moments, commutations, switching energy [J], conduction energy [J])``.
     """
     t, w, psi_s, flux, torque, i_s = gauss_nodes(m, seg, t_a, t_b, gx, gw)
     omega1 = mean_angular_speed(t, psi_s, w, gx.shape[0])
-    t_ref = reference_at(ref_times, ref_values, t)
-    f_ref = flux_values if flux_times.shape[0] == 0 else reference_at(flux_times, flux_values, t)
-    moments = window_moments(t, w, torque, t_ref, i_s, flux, f_ref, omega1)
+    moments = window_moments(t, w, torque, ref_times, ref_values, i_s, flux, flux_times, flux_values, omega1)
     comm, e_switching, e_conduction = inverter_losses(m, seg, t_a, t_b, w, i_s, losses)
     return omega1, moments, comm, e_switching, e_conduction
 
