@@ -47,7 +47,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from ..model.propagation import stator_current
+from ..model.propagation import magnitude, stator_current
 from .compensation import flight_error, next_plan_start, plan_error
 from .estimators import estimate_flux, model_advance_from, rotor_flux_from, torque_estimate
 from ..model.inverter import sector as sector_of
@@ -164,7 +164,8 @@ def duty_step(cp, cs, k: int, torque_ref: float, smp, vdc: float, omega_m: float
     else:
         psi_s0, psi_r0 = psi, psi_r
     t0 = cp.model.kt * (psi_s0 * np.conj(psi_r0)).imag
-    c_psi = two_level(cs.flux_cmp, abs(psi_s0), smp.flux_ref, cp.flux_band)
+    mag0 = magnitude(psi_s0)  # (a comparison and the log: 1 ulp apart from abs)
+    c_psi = two_level(cs.flux_cmp, mag0, smp.flux_ref, cp.flux_band)
     cs.flux_cmp = c_psi
     sec = sector_of(psi_s0)
     # Table I's forward vectors raise the torque while the zero vector lowers it (S0 <= 0, the usual
@@ -185,8 +186,8 @@ def duty_step(cp, cs, k: int, torque_ref: float, smp, vdc: float, omega_m: float
             write_plan(plan_out, ts, vec, t_on, 0, 0.0, 0)
         else:
             write_plan(plan_out, ts, 0, 0.5 * (ts - t_on), vec, t_on, 0)
-    log_decision(log_row, k * ts + smp.t[0], (k + cp.delay) * ts, torque_ref, t_est, abs(psi), t0,
-                 abs(psi_s0), 1 if t_on > 0.0 else 0, c_psi, sec, vec, t_on, i1, i1)
+    log_decision(log_row, k * ts + smp.t[0], (k + cp.delay) * ts, torque_ref, t_est, magnitude(psi), t0,
+                 mag0, 1 if t_on > 0.0 else 0, c_psi, sec, vec, t_on, i1, i1)
     log_row.slope_active = s1
     log_row.slope_zero = s0
     log_row.saturated = 1 if sat else 0

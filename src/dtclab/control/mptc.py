@@ -32,6 +32,7 @@ from ..model.inverter import commutations, resolve_state, vector_voltage
 from .hysteresis import log_decision
 from .estimators import torque_estimate
 from ..model.inverter import sector as sector_of
+from ..model.propagation import magnitude
 from .plan import write_single
 from .prediction import free_response, issue_forced, state_at_apply
 
@@ -49,7 +50,7 @@ def stage_cost(cp, cs, fs: complex, fr: complex, v: int, sw_prev: int, torque_re
     pr = fr + cs.pc_force[1] * u
     st = resolve_state(v, sw_prev)
     et = (torque_ref - cp.model.kt * (ps * np.conj(pr)).imag) / cp.torque_nom
-    ef = (flux_ref - abs(ps)) / cp.flux_nom
+    ef = (flux_ref - magnitude(ps)) / cp.flux_nom  # (ranks candidates: 1 ulp apart from abs)
     return et * et + cp.flux_weight * ef * ef + cp.switching_weight * commutations(sw_prev, st), ps, pr, st
 
 
@@ -131,6 +132,6 @@ def mptc_step(cp, cs, k: int, torque_ref: float, smp, vdc: float, omega_m: float
     issue_forced(cs, cs.pc_force[0] * u, cs.pc_force[1] * u)
     t0 = cp.model.kt * (ps0 * np.conj(pr0)).imag
     log_decision(log_row, k * cp.ts + smp.t[0], (k + cp.delay) * cp.ts, torque_ref,
-                 torque_estimate(cp.model.pp, psi, i1), abs(psi), t0, abs(ps0), 0, 0, sector_of(ps0), v,
+                 torque_estimate(cp.model.pp, psi, i1), magnitude(psi), t0, magnitude(ps0), 0, 0, sector_of(ps0), v,
                  cp.ts if v != 0 else 0.0, i1, i0)
     log_row.cost = cost

@@ -33,6 +33,7 @@ import numpy as np
 
 from ..model.inverter import sector as sector_of
 from ..model.inverter import vector_voltage
+from ..model.propagation import magnitude
 from ..model.machine import default_torque_pi  # noqa: F401 - DTC-SVM's default gains, defined with the machine
 from .estimators import torque_estimate
 from .hysteresis import log_decision
@@ -47,7 +48,7 @@ def log_modulated(log_row, cp, k: int, smp, torque_ref: float, psi: complex, ps0
     """The log row of a modulated decision (DTC-SVM, deadbeat)."""
     i1 = smp.i_s[0]
     log_decision(log_row, k * cp.ts + smp.t[0], (k + cp.delay) * cp.ts, torque_ref,
-                 torque_estimate(cp.model.pp, psi, i1), abs(psi), t0, abs(ps0), 0, 0, sector_of(ps0), a,
+                 torque_estimate(cp.model.pp, psi, i1), magnitude(psi), t0, magnitude(ps0), 0, 0, sector_of(ps0), a,
                  on_time, i1, i0)
     log_row.vs_ref = vs
     log_row.saturated = 1 if sat else 0
