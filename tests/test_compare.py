@@ -285,9 +285,10 @@ def test_a_dask_cluster_gives_the_same_comparison(small, tmp_path):
 
 
 def _long_doc() -> dict:
-    """Round 0 alone is 20 runs of 1.5 s of drive time (≈ 2 s on two workers)."""
+    """Round 0 alone is 20 runs of 3 s of drive time: ≈ 1.5 s on one worker (measured in session 7),
+    many commit intervals (``COMMIT_EVERY_S``), so that a stop signal lands inside it."""
     doc = _doc()
-    doc["base"] = {**BASE, "operation": {**BASE["operation"], "duration": 1.5}}
+    doc["base"] = {**BASE, "operation": {**BASE["operation"], "duration": 3.0}}
     return doc
 
 
@@ -295,7 +296,7 @@ def _long_doc() -> dict:
 def test_killed_and_resumed_it_computes_only_what_is_missing_and_gives_the_same_results(tmp_path, sig):
     path = _write(tmp_path / "long.toml", _long_doc())
     out = tmp_path / "out"
-    proc = subprocess.Popen([sys.executable, "-m", "dtclab", "compare", str(path), "--out", str(out), "--workers", "2"],
+    proc = subprocess.Popen([sys.executable, "-m", "dtclab", "compare", str(path), "--out", str(out), "--workers", "1"],
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, start_new_session=True)
     deadline = time.time() + 120
     while _committed(out / "store.sqlite") < 2 and time.time() < deadline and proc.poll() is None:
