@@ -148,14 +148,15 @@ def _start_and_wait_for_commits(cmd: list, out: Path, n: int, **popen) -> subpro
     return proc
 
 
-#: A sweep long enough (80 points of 3 s, about 1 s of computing on two workers) to be stopped mid-run
+#: A sweep long enough (80 points of 6 s, about 1.2 s of computing on two workers in session 7) to
+#: be stopped mid-run: its first commits (every ``COMMIT_EVERY_S``) hold a fraction of it
 N_LONG = 80
 
 
 def _sweep_cli(tmp_path: Path) -> tuple[list, Path, Path]:
     speeds = [100.0 + 15.0 * i for i in range(N_LONG)]
     sweep_file = tmp_path / "sweep.toml"
-    sweep_file.write_text(f'[base]\noperation.duration = 3.0\noperation.settle = 0.1\ncontrol.kind = "predictive"\n'
+    sweep_file.write_text(f'[base]\noperation.duration = 6.0\noperation.settle = 0.1\ncontrol.kind = "predictive"\n'
                           f'[axes]\n"operation.speed_rpm" = {speeds}\n')
     out = tmp_path / "out"
     return [sys.executable, "-m", "dtclab", "sweep", str(sweep_file), "--out", str(out), "--workers", "2"], \
