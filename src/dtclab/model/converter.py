@@ -91,9 +91,9 @@ def phase_current(i_s: complex, leg: int) -> float:
     """Phase current of leg 0, 1, 2 (a, b, c) [A] from the space vector: Re i_s, Re(i_s a²), Re(i_s a)."""
     if leg == 0:
         return i_s.real
-    if leg == 1:  # the real part of the product only: the same two products as (i_s * _A2).real
-        return _A2.real * i_s.real - _A2.imag * i_s.imag
-    return _A.real * i_s.real - _A.imag * i_s.imag
+    if leg == 1:
+        return (i_s * _A2).real
+    return (i_s * _A).real
 
 
 @numba.njit(cache=True)

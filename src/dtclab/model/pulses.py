@@ -85,10 +85,6 @@ def drop_short_pulses(plan, ts: float, min_pulse: float, state_before: int) -> N
         plan.dur[0] = ts
         plan.n = 1
         return
-    if m == 1:  # (the same, after empty segments)
-        plan.vec[0] = VECTOR_OF_STATE[plan.vec[0]]
-        plan.n = 1
-        return
     # each leg against the level it is really at
     for x in range(3):
         level = _bit(state_before, x)
