@@ -1,5 +1,5 @@
 """Helpers of the speed work: the borrowed view of the period loop (`engine/borrow.py`), the node
-magnitude and the metrics' phase series."""
+magnitude and the metrics' phase and rotation series."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import numpy as np
 
 from dtclab.common.records import SEGMENT_DTYPE
 from dtclab.engine.borrow import borrowed
-from dtclab.engine.metrics import _small_angle
+from dtclab.engine.metrics import _SMALL_ANGLE, _rotation_step, _small_angle
 from dtclab.model.propagation import magnitude
 
 
@@ -57,3 +57,21 @@ def test_the_phase_series_is_atan2_to_rounding():
     z = np.exp(1j * theta) * 10.0 ** rng.uniform(-3, 3, theta.size)
     ref = np.array([math.atan2(v.imag, v.real) for v in z])
     assert np.all(np.abs(_each(z, 1) - ref) <= 2.0 * np.spacing(np.abs(ref)) + 1e-300)
+
+
+@numba.njit
+def _steps(z):
+    out = np.empty(z.shape[0], np.complex128)
+    for q in range(z.shape[0]):
+        out[q] = _rotation_step(z[q])
+    return out
+
+
+def test_the_rotation_step_is_the_exponential_to_rounding():
+    """The metrics' rotation steps (``metrics._rotation_step``, its coefficients as products):
+    ``e^{jz}`` within 2 ulp for every |z| up to the 0.05 rad it is used for."""
+    rng = np.random.default_rng(7)
+    z = np.concatenate([rng.uniform(-_SMALL_ANGLE, _SMALL_ANGLE, 20000), [0.0, _SMALL_ANGLE, -_SMALL_ANGLE, 1e-9]])
+    got = _steps(z)
+    assert np.all(np.abs(got.real - np.cos(z)) <= 2.0 * np.spacing(1.0))
+    assert np.all(np.abs(got.imag - np.sin(z)) <= 2.0 * np.spacing(np.abs(np.sin(z))) + 1e-300)

@@ -153,8 +153,10 @@ def blanked_changes(seg, td: float, settle: float):
     shortest = math.inf
     last = np.full(3, np.nan)  # each leg's previous change [s]
     for i in range(1, seg.shape[0]):
-        t = seg[i].t
         changed = seg[i].state ^ seg[i - 1].state
+        if changed == 0:
+            continue  # a sample, a hold boundary or an end of blanking: no leg changes here
+        t = seg[i].t
         for x in range(3):
             if (changed >> (2 - x)) & 1:
                 if t >= settle:

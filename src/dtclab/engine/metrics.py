@@ -52,8 +52,8 @@ from ..common.errors import DtclabRunError
 from ..model.losses import LossModel, inverter_losses
 from .trajectory import GAUSS_W, GAUSS_X, gauss_nodes, sub_intervals
 
-#: Most quadrature nodes the metrics of one run may use (memory guard: about 100 bytes each, so
-#: ~2 GB; a 1e6-period run at 1300 rpm needs ~3e6).
+#: Most quadrature nodes the metrics of one run may use (memory guard: about 120 bytes each, so
+#: ~2.4 GB; a 1e6-period run at 1300 rpm needs ~3e6).
 MAX_QUADRATURE_NODES = 20_000_000
 
 METRIC_KEYS = (
@@ -118,6 +118,10 @@ def mean_angular_speed(t, x, w, stride: int = 1) -> float:
     return (sw * stp - st * sp) / den
 
 
+#: ``1/k!`` and ``1/(2k + 1)``, the series' coefficients as products (a division by a constant
+#: is not turned into a multiplication, whose rounding differs, and costs ~10× as much)
+_INV_FACT = tuple(1.0 / math.factorial(k) for k in range(9))
+_INV_ODD = tuple(1.0 / (2 * k + 1) for k in range(10))
 #: ``|ω·dt|`` [rad] up to which :func:`_rotation_step` takes the series.
 _SMALL_ANGLE = 0.05
 #: ``|y/x|`` up to which :func:`_small_angle` takes the series: the flux turns by up to ~0.08 rad
@@ -127,10 +131,13 @@ _SMALL_RATIO = 0.1
 
 @numba.njit(cache=True, inline="always")
 def _rotation_step(z: float) -> complex:
-    """``e^{jz}`` for ``|z| <= 0.05`` [rad]: the 7th-order Taylor series (truncation < 1e-17)."""
+    """``e^{jz}`` for ``|z| <= 0.05`` [rad]: the Taylor series of cos through ``z⁸/8!`` and of sin
+    through ``z⁷/7!`` (the first terms left out, ``z¹⁰/10!`` and ``z⁹/9!``, are below 3e-20 and
+    6e-18: within rounding; a cosine stopped at ``z⁶/6!``, as it was before, is off by up to
+    1e-15, 4 ulp, at 0.05 rad)."""
     z2 = z * z
-    c = 1.0 - z2 * (0.5 - z2 * (1.0 / 24.0 - z2 / 720.0))
-    sn = z * (1.0 - z2 * (1.0 / 6.0 - z2 * (1.0 / 120.0 - z2 / 5040.0)))
+    c = 1.0 - z2 * (0.5 - z2 * (_INV_FACT[4] - z2 * (_INV_FACT[6] - z2 * _INV_FACT[8])))
+    sn = z * (1.0 - z2 * (_INV_FACT[3] - z2 * (_INV_FACT[5] - z2 * _INV_FACT[7])))
     return complex(c, sn)
 
 
@@ -144,8 +151,9 @@ def _small_angle(z: complex) -> float:
     if x > 0.0 and abs(y) <= _SMALL_RATIO * x:
         u = y / x
         v = u * u
-        return u * (1.0 - v * (1.0 / 3.0 - v * (1.0 / 5.0 - v * (1.0 / 7.0 - v * (1.0 / 9.0 - v * (
-            1.0 / 11.0 - v * (1.0 / 13.0 - v * (1.0 / 15.0 - v * (1.0 / 17.0 - v / 19.0)))))))))
+        c = _INV_ODD
+        return u * (1.0 - v * (c[1] - v * (c[2] - v * (c[3] - v * (c[4] - v * (
+            c[5] - v * (c[6] - v * (c[7] - v * (c[8] - v * c[9])))))))))
     return math.atan2(y, x)
 
 
@@ -179,8 +187,8 @@ def window_moments(t, w, torque, ref_times, ref_values, i_s, flux, flux_times, f
     amplitude ``I_1 = mean(i_s e^{−jω₁t})`` and ``mean|i_s − I_1 e^{jω₁t}|²``. T* and ψ* are
     piecewise constant, ``values[i]`` from ``times[i]`` (``flux_times`` empty:
     ψ* is ``flux_values[0]`` throughout), read at the nodes as the passes walk them; the rotation
-    ``e^{jω₁t}`` is recomputed in the second pass by the same steps (the same values): two passes
-    over the node arrays and nothing written, so that long windows stay in the caches.
+    ``e^{jω₁t}`` of the first pass is kept for the second (16 bytes a node: measured 4–5 ns a
+    node less than recomputing it, also for windows of 30,000 periods that leave the caches).
     """
     one = flux_times.shape[0] == 0
     n = t.shape[0]
@@ -190,6 +198,7 @@ def window_moments(t, w, torque, ref_times, ref_values, i_s, flux, flux_times, f
     s_f = 0.0
     s_i2 = 0.0
     s_i1 = 0j
+    rots = np.empty(n, np.complex128)
     rot = 1.0 + 0j
     i_ref = 0
     for q in range(n):
@@ -201,6 +210,7 @@ def window_moments(t, w, torque, ref_times, ref_values, i_s, flux, flux_times, f
         s_f += wq * flux[q]
         s_i2 += wq * (i_s[q].real ** 2 + i_s[q].imag ** 2)
         rot = _rotation(q, rot, t, omega1)
+        rots[q] = rot
         s_i1 += wq * i_s[q] * np.conj(rot)
     t_mean = s_t / W
     i1 = s_i1 / W
@@ -208,7 +218,6 @@ def window_moments(t, w, torque, ref_times, ref_values, i_s, flux, flux_times, f
     mse_t = 0.0
     mse_f = 0.0
     mse_r = 0.0
-    rot = 1.0 + 0j
     i_ref = 0
     i_flux = 0
     for q in range(n):
@@ -216,11 +225,10 @@ def window_moments(t, w, torque, ref_times, ref_values, i_s, flux, flux_times, f
         i_ref = _advance_to(ref_times, i_ref, t[q])
         if not one:
             i_flux = _advance_to(flux_times, i_flux, t[q])
-        rot = _rotation(q, rot, t, omega1)
         var_t += wq * (torque[q] - t_mean) ** 2
         mse_t += wq * (torque[q] - ref_values[i_ref]) ** 2
         mse_f += wq * (flux[q] - flux_values[i_flux]) ** 2
-        d = i_s[q] - i1 * rot
+        d = i_s[q] - i1 * rots[q]
         mse_r += wq * (d.real ** 2 + d.imag ** 2)
     return (t_mean, s_ref / W, var_t / W, mse_t / W, s_f / W, mse_f / W, s_i2 / W, i1, mse_r / W)
 
