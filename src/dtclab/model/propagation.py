@@ -28,6 +28,14 @@ import numba
 import numpy as np
 
 _SERIES_LIMIT = 0.05  # |z| below which cosh(z) and sinh(z)/z use their Taylor series (next term < 1e-20)
+#: The series' last coefficients as products: a division by a constant is not folded into a
+#: multiplication (their roundings may differ) and, first in the Horner chain, it delayed every
+#: transition matrix (~10 % of its cost). The innermost term is below 7e-8 of its neighbour, so its
+#: last-bit change reaches Φ with a probability of order 1e-8 per evaluation: measured bitwise the
+#: same Φ on 6e6 random intervals of 0–133 µs at 100, 1300 and 3000 rpm, and the exactness
+#: reference (``tests/test_exactness_reference.py``) unchanged.
+_INV_8FACT = 1.0 / 40320.0
+_INV_9FACT = 1.0 / 362880.0
 
 
 @numba.njit(cache=True)
@@ -73,8 +81,8 @@ def transition_from(m, md, dt: float):
     if z.real * z.real + z.imag * z.imag < _SERIES_LIMIT * _SERIES_LIMIT:
         emu = cmath.exp(mu * dt)
         z2 = z * z
-        ch = emu * (1.0 + z2 * (0.5 + z2 * (1.0 / 24.0 + z2 * (1.0 / 720.0 + z2 / 40320.0))))
-        sh = emu * dt * (1.0 + z2 * (1.0 / 6.0 + z2 * (1.0 / 120.0 + z2 * (1.0 / 5040.0 + z2 / 362880.0))))
+        ch = emu * (1.0 + z2 * (0.5 + z2 * (1.0 / 24.0 + z2 * (1.0 / 720.0 + z2 * _INV_8FACT))))
+        sh = emu * dt * (1.0 + z2 * (1.0 / 6.0 + z2 * (1.0 / 120.0 + z2 * (1.0 / 5040.0 + z2 * _INV_9FACT))))
     else:
         e1 = cmath.exp((mu + d) * dt)
         e2 = cmath.exp((mu - d) * dt)
