@@ -1,5 +1,5 @@
 """Helpers of the speed work: the borrowed view of the period loop (`engine/borrow.py`), the node
-magnitude and the metrics' phase and rotation series."""
+magnitude, the metrics' phase and rotation series and the node transition matrices."""
 
 from __future__ import annotations
 
@@ -7,11 +7,13 @@ import math
 
 import numba
 import numpy as np
+import pytest
 
 from dtclab.common.records import SEGMENT_DTYPE
 from dtclab.engine.borrow import borrowed
 from dtclab.engine.metrics import _SMALL_ANGLE, _rotation_step, _small_angle
-from dtclab.model.propagation import magnitude
+from dtclab.model.machine import machine_preset
+from dtclab.model.propagation import SMALL_EXP_LIMIT, magnitude, modes, small_exp, transition_from, transition_near
 
 
 @numba.njit
@@ -75,3 +77,48 @@ def test_the_rotation_step_is_the_exponential_to_rounding():
     got = _steps(z)
     assert np.all(np.abs(got.real - np.cos(z)) <= 2.0 * np.spacing(1.0))
     assert np.all(np.abs(got.imag - np.sin(z)) <= 2.0 * np.spacing(np.abs(np.sin(z))) + 1e-300)
+
+
+@numba.njit
+def _near_and_from(m, md, dts):
+    out = np.empty((dts.shape[0], 2, 4), np.complex128)
+    for q in range(dts.shape[0]):
+        a = transition_near(m, md, dts[q])
+        b = transition_from(m, md, dts[q])
+        for e in range(4):
+            out[q, 0, e] = a[e]
+            out[q, 1, e] = b[e]
+    return out
+
+
+@numba.njit
+def _small_exps(w):
+    out = np.empty(w.shape[0], np.complex128)
+    for q in range(w.shape[0]):
+        out[q] = small_exp(w[q])
+    return out
+
+
+def test_the_small_exponential_is_cmath_exp_to_rounding():
+    """``propagation.small_exp`` (series) against ``cmath.exp`` over its whole square |Re|, |Im| <= 0.01:
+    within 2 ulp of the result's magnitude."""
+    rng = np.random.default_rng(13)
+    w = rng.uniform(-SMALL_EXP_LIMIT, SMALL_EXP_LIMIT, 20000) + 1j * rng.uniform(-SMALL_EXP_LIMIT, SMALL_EXP_LIMIT, 20000)
+    w = np.concatenate([w, [0j, complex(SMALL_EXP_LIMIT, SMALL_EXP_LIMIT), complex(-SMALL_EXP_LIMIT, -SMALL_EXP_LIMIT)]])
+    ref = np.exp(w)
+    assert np.all(np.abs(_small_exps(w) - ref) <= 2.0 * np.spacing(np.abs(ref)))
+
+
+@pytest.mark.parametrize("preset", ["kaboli2008", "shyu2010-0.37kW"])
+def test_the_node_transition_is_the_plants_to_rounding(preset):
+    """``propagation.transition_near`` (the metrics' nodes, dense output) within 2 ulp of the
+    plant's ``transition_from`` — in both of its branches — from standstill to 3000 rpm, for node
+    lengths up to a period and beyond (where it is transition_from itself)."""
+    m = machine_preset(preset).model()
+    rng = np.random.default_rng(17)
+    dts = np.concatenate([rng.uniform(0.0, 60e-6, 4000), rng.uniform(0.0, 2e-3, 1000), [0.0]])
+    for rpm in (0.0, 300.0, 1300.0, 3000.0):
+        md = modes(m, 2.0 * rpm * np.pi / 30.0)
+        out = _near_and_from(m, md, dts)
+        scale = np.abs(out[:, 1]).max(axis=1, keepdims=True)
+        assert np.all(np.abs(out[:, 0] - out[:, 1]) <= 2.0 * np.spacing(scale))

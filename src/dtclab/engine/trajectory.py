@@ -31,7 +31,7 @@ from ..model.propagation import (
     stator_current,
     step,
     torque,
-    transition_from,
+    transition_near,
 )
 
 GAUSS_POINTS = 3  # equally spaced nodes (−ξ, 0, ξ): gauss_nodes steps from one to the next
@@ -69,7 +69,7 @@ def evaluate_at(m, seg, times):
             md = modes(m, w_key)
             gain = equilibrium_gain(m, w_key)
         u = r.u
-        ps[q], pr[q] = step(r.psi_s, r.psi_r, u, transition_from(m, md, tau), gain)
+        ps[q], pr[q] = step(r.psi_s, r.psi_r, u, transition_near(m, md, tau), gain)
         st[q] = r.state
     return ps, pr, st
 
@@ -193,10 +193,10 @@ def gauss_nodes(m, seg, t_a: float, t_b: float, gx, gw):
                 else:
                     # Φ at the first node, and Φ(ξh/2) from node to node: Φ(τ_{j+1}) = Φ(ξh/2) Φ(τ_j)
                     # (two exponentials instead of three; the nodes are equally spaced)
-                    p = transition_from(m, md, off + 0.5 * hp * (gx[0] + 1.0))
+                    p = transition_near(m, md, off + 0.5 * hp * (gx[0] + 1.0))
                     for e in range(4):
                         phis[c, 0, e] = p[e]
-                    p = transition_from(m, md, 0.5 * hp * (gx[1] - gx[0]))
+                    p = transition_near(m, md, 0.5 * hp * (gx[1] - gx[0]))
                     for e in range(4):
                         phis[c, 1, e] = p[e]
                 key_off[c] = off

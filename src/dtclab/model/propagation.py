@@ -79,16 +79,59 @@ def transition_from(m, md, dt: float):
     mu, delta, d = md
     z = d * dt
     if z.real * z.real + z.imag * z.imag < _SERIES_LIMIT * _SERIES_LIMIT:
-        emu = cmath.exp(mu * dt)
-        z2 = z * z
-        ch = emu * (1.0 + z2 * (0.5 + z2 * (1.0 / 24.0 + z2 * (1.0 / 720.0 + z2 * _INV_8FACT))))
-        sh = emu * dt * (1.0 + z2 * (1.0 / 6.0 + z2 * (1.0 / 120.0 + z2 * (1.0 / 5040.0 + z2 * _INV_9FACT))))
-    else:
-        e1 = cmath.exp((mu + d) * dt)
-        e2 = cmath.exp((mu - d) * dt)
-        ch = 0.5 * (e1 + e2)
-        sh = 0.5 * (e1 - e2) / d
+        return _series_transition(m, md, dt, z, cmath.exp(mu * dt))
+    e1 = cmath.exp((mu + d) * dt)
+    e2 = cmath.exp((mu - d) * dt)
+    ch = 0.5 * (e1 + e2)
+    sh = 0.5 * (e1 - e2) / d
     return ch + sh * delta, sh * m.a12, sh * m.a21, ch - sh * delta
+
+
+@numba.njit(cache=True, inline="always")
+def _series_transition(m, md, dt: float, z: complex, emu: complex):
+    """Φ(dt) of :func:`transition_from` where ``|z| = |d·dt| < 0.05``, from ``emu = e^{μ dt}``: the
+    series of ``cosh z`` and ``sinh(z)/z``."""
+    delta = md[1]
+    z2 = z * z
+    ch = emu * (1.0 + z2 * (0.5 + z2 * (1.0 / 24.0 + z2 * (1.0 / 720.0 + z2 * _INV_8FACT))))
+    sh = emu * dt * (1.0 + z2 * (1.0 / 6.0 + z2 * (1.0 / 120.0 + z2 * (1.0 / 5040.0 + z2 * _INV_9FACT))))
+    return ch + sh * delta, sh * m.a12, sh * m.a21, ch - sh * delta
+
+
+#: ``|Re w|``, ``|Im w|`` up to which :func:`small_exp` takes ``e^w`` by its series.
+SMALL_EXP_LIMIT = 0.01
+_FACT = tuple(1.0 / math.factorial(k) for k in range(9))
+
+
+@numba.njit(cache=True, inline="always")
+def small_exp(w: complex) -> complex:
+    """``e^w`` for ``|Re w|, |Im w| <= 0.01``: ``e^x`` through ``x⁷/7!``, ``cos y`` through
+    ``y⁶/6!`` and ``sin y`` through ``y⁷/7!`` (the first terms left out are below 3e-21: within
+    half an ulp of ``cmath.exp``, at a fraction of its three libm calls)."""
+    x = w.real
+    y = w.imag
+    f = _FACT
+    ex = 1.0 + x * (1.0 + x * (f[2] + x * (f[3] + x * (f[4] + x * (f[5] + x * (f[6] + x * f[7]))))))
+    y2 = y * y
+    c = 1.0 - y2 * (f[2] - y2 * (f[4] - y2 * f[6]))
+    sn = y * (1.0 - y2 * (f[3] - y2 * (f[5] - y2 * f[7])))
+    return complex(ex * c, ex * sn)
+
+
+@numba.njit(cache=True, inline="always")
+def transition_near(m, md, dt: float):
+    """Φ(dt) within an ulp of :func:`transition_from` — its ``e^{μ dt}`` by :func:`small_exp` where
+    that applies — for evaluations *outside* the closed loop: the metrics' quadrature nodes and
+    dense output (``dtclab.engine.trajectory``), where a last-bit difference changes a result by
+    rounding only. The plant and the controllers keep :func:`transition_from`: there a last-bit
+    change would be carried on by the loop."""
+    mu = md[0]
+    z = md[2] * dt
+    w = mu * dt
+    if z.real * z.real + z.imag * z.imag < _SERIES_LIMIT * _SERIES_LIMIT and abs(w.real) <= SMALL_EXP_LIMIT \
+            and abs(w.imag) <= SMALL_EXP_LIMIT:
+        return _series_transition(m, md, dt, z, small_exp(w))
+    return transition_from(m, md, dt)
 
 
 @numba.njit(cache=True)
