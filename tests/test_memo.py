@@ -9,8 +9,9 @@ import numpy as np
 import pytest
 
 import dtclab
-from dtclab.common.records import MEMO_SLOTS
+from dtclab.common.records import MEMO_SLOTS, PLAN_DTYPE
 from dtclab.control import builtin
+from dtclab.control.estimators import model_advance
 from dtclab.model.memo import memo_of, memo_transition, new_memo
 from dtclab.model.propagation import modes, transition_from
 
@@ -103,3 +104,22 @@ def test_parameters_without_a_memo_get_one_that_is_off():
     assert memo.shape == (1,) and memo[0]["on"] == 0
     cp = builtin.control_params(dtclab.load_scenario(None, {}).resolved())
     assert memo_of(cp) is cp.memo and cp.memo[0]["on"] == 1
+
+
+@numba.njit
+def _advance_both(mh, omega_e, plan, memo):
+    a = model_advance(mh, omega_e, 0.3 + 0.1j, 0.28 + 0.09j, plan, 0.0, 540.0)
+    b = model_advance(mh, omega_e, 0.3 + 0.1j, 0.28 + 0.09j, plan, 0.0, 540.0, memo[0])
+    return a, b
+
+
+def test_the_model_advance_takes_a_memo_or_none():
+    """``estimators.model_advance`` (which a compiled user controller may call) works without a
+    memo as before, and with one gives the same state."""
+    sc = dtclab.load_scenario(None, {}).resolved()
+    plan = np.zeros(1, PLAN_DTYPE)
+    plan[0]["n"] = 2
+    plan[0]["vec"][:2] = (3, 0)
+    plan[0]["dur"][:2] = (40e-6, sc.control.ts - 40e-6)
+    a, b = _advance_both(sc.plant_machine().model(), 272.0, plan[0], new_memo(True))
+    assert a == b

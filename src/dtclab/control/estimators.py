@@ -23,7 +23,7 @@ import numpy as np
 from ..model.inverter import vector_voltage
 from .compensation import expected_error
 from ..model.memo import memo_transition
-from ..model.propagation import equilibrium_gain, modes, step
+from ..model.propagation import equilibrium_gain, modes, step, transition_from
 
 
 @numba.njit(cache=True)
@@ -142,11 +142,12 @@ def rotor_flux_from(mh, psi_s: complex, i_s: complex) -> complex:
 
 
 @numba.njit(cache=True, inline="always")
-def model_advance(mh, omega_e: float, psi_s: complex, psi_r: complex, plan, offset: float, vdc: float, memo):
+def model_advance(mh, omega_e: float, psi_s: complex, psi_r: complex, plan, offset: float, vdc: float, memo=None):
     """Advance the controller's model state from ``offset`` [s] into ``plan`` to that period's end.
 
     Uses the exact propagator with the controller's own parameters ``mh`` and the measured speed
-    (its transition matrices through the memo record ``memo``, :mod:`dtclab.model.memo`).
+    (its transition matrices through the memo record ``memo``, :mod:`dtclab.model.memo`, where
+    one is given).
     Returns the predicted ``(ψ_s, ψ_r)`` [Wb].
     """
     return model_advance_from(mh, modes(mh, omega_e), equilibrium_gain(mh, omega_e), psi_s, psi_r, plan, offset, vdc,
@@ -154,7 +155,7 @@ def model_advance(mh, omega_e: float, psi_s: complex, psi_r: complex, plan, offs
 
 
 @numba.njit(cache=True, inline="always")
-def model_advance_from(mh, md, gain, psi_s: complex, psi_r: complex, plan, offset: float, vdc: float, memo):
+def model_advance_from(mh, md, gain, psi_s: complex, psi_r: complex, plan, offset: float, vdc: float, memo=None):
     """:func:`model_advance` with the speed's modes ``md`` and equilibrium gain ``gain`` given
     (kept by the caller while the speed stays the same, :func:`dtclab.control.prediction.refresh_speed`).
     Its lengths are mostly bitwise those the engine propagated the plant over in the same period
@@ -165,7 +166,11 @@ def model_advance_from(mh, md, gain, psi_s: complex, psi_r: complex, plan, offse
         end = start + plan.dur[j]
         w = end - (offset if offset > start else start)
         if w > 0.0:
-            psi_s, psi_r = step(psi_s, psi_r, vector_voltage(plan.vec[j], vdc), memo_transition(memo, mh, md, w), gain)
+            if memo is None:  # (decided when compiling)
+                phi = transition_from(mh, md, w)
+            else:
+                phi = memo_transition(memo, mh, md, w)
+            psi_s, psi_r = step(psi_s, psi_r, vector_voltage(plan.vec[j], vdc), phi, gain)
         start = end
     return psi_s, psi_r
 

@@ -90,8 +90,8 @@ def plan_forced_response(cp, cs, plan, vdc: float):
     for j in range(plan.n):
         d = plan.dur[j]
         if d > 0.0:
-            psi_s, psi_r = step(psi_s, psi_r, vector_voltage(plan.vec[j], vdc), memo_transition(cp.memo[0], cp.model, md, d),
-                                gain)
+            phi = memo_transition(cp.memo[0], cp.model, md, d)
+            psi_s, psi_r = step(psi_s, psi_r, vector_voltage(plan.vec[j], vdc), phi, gain)
     return psi_s, psi_r
 
 
