@@ -35,7 +35,6 @@ from dtclab.control.builtin import control_params
 from dtclab.engine.loop import run_builtin, run_user
 from dtclab.engine.simulation import _Run
 from dtclab.model.machine import machine_preset
-from dtclab.model.memo import memo_of
 from dtclab.model.propagation import modes, transition, transition_from
 from dtclab.runs.sweep import _warm_up, compute_points
 from dtclab.input.sweepspec import load_sweep
@@ -78,7 +77,7 @@ def _loop_cost(sc, repeat: int, controller=None) -> float:
         if controller is None:
             run_builtin(*args)
         else:
-            run_user(step, *args, controller.plan_segments, memo_of(cp))
+            run_user(step, *args, controller.plan_segments)
         return (time.perf_counter() - t0) / run.n
     once()
     return min(once() for _ in range(repeat))

@@ -40,7 +40,6 @@ from dtclab.engine.simulation import _given_references, _Run, loss_model
 from dtclab.engine.trajectory import GAUSS_W, GAUSS_X, gauss_nodes
 from dtclab.input.sweepspec import point_scenario
 from dtclab.model.losses import inverter_losses
-from dtclab.model.memo import new_memo
 from dtclab.model.propagation import equilibrium_gain, modes, step, transition_from
 
 from bench_points import _best  # noqa: E402 - the benchmarks' directory is on the path when run as a script
@@ -52,16 +51,15 @@ BASE = {"operation": {"duration": 0.2, "settle": 0.1, "speed_rpm": 1300.0}, "con
 
 
 @numba.njit(cache=True)
-def replay(m, seg, ts, inv, split, memo):
+def replay(m, seg, ts, inv, split):
     """Propagate the recorded segments again from their first start state with the loop's own
     transition-matrix policy at constant speed (``engine.loop._advance``: Φ(Ts) and the lengths of
-    ``dead_time_cache`` kept, any other length evaluated — the memo shared with the controller's
-    model, ``dtclab.model.memo``, off: its hits count in the loop, not here); returns the last state."""
+    ``dead_time_cache`` kept, any other length evaluated); returns the last state."""
     w = seg[0].omega_e
     md = modes(m, w)
     gain = equilibrium_gain(m, w)
     phi_ts = transition_from(m, md, ts)
-    dc = dead_time_cache(m, md, inv, ts, split) + (memo[0],)
+    dc = dead_time_cache(m, md, inv, ts, split)
     ps = seg[0].psi_s
     pr = seg[0].psi_r
     for i in range(seg.shape[0]):
@@ -107,7 +105,7 @@ def profile(label: str, over: dict, repeat: int) -> dict:
     seg = run.seg[: run.pst[0]["n_segments"]]
     sc = run.sc
     split = run.sample_times[1] if len(run.sample_times) > 1 else -1.0
-    t_prop = _best(lambda: replay(run.m, seg, run.ts, run.inv, split, new_memo(False)), repeat)
+    t_prop = _best(lambda: replay(run.m, seg, run.ts, run.inv, split), repeat)
     omega_e = run.plant.pp * run.pst[0]["omega_m"]
     t_pred = _best(lambda: predict_all(cp, np.zeros(1, CONTROLLER_STATE_DTYPE), run.plans[:n], run.vdc, omega_e),
                    repeat)

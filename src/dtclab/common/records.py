@@ -31,22 +31,6 @@ PLAN_DTYPE = np.dtype(
     ]
 )
 
-#: Transition matrices shared by the plant and the controller's model while the two are bitwise
-#: the same machine (:mod:`dtclab.model.memo`): ``MEMO_SLOTS`` lengths ``h`` [s] with their Φ(h),
-#: all at the modes ``md``; ``on`` = 0 disables it, ``next`` is the slot written next, ``hits``
-#: counts the matrices it saved.
-MEMO_SLOTS = 8
-TRANSITION_MEMO_DTYPE = np.dtype(
-    [
-        ("on", np.int64),
-        ("next", np.int64),
-        ("hits", np.int64),
-        ("md", np.complex128, (3,)),
-        ("h", np.float64, (MEMO_SLOTS,)),
-        ("phi", np.complex128, (MEMO_SLOTS, 4)),
-    ]
-)
-
 #: The samples of one period: instants after t_k, measured current, true flux (ideal sensor).
 SAMPLES_DTYPE = np.dtype(
     [

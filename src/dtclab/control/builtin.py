@@ -13,7 +13,6 @@ import numpy as np
 
 from ..common.records import CONTROLLER_STATE_DTYPE, LOG_DTYPE, PLAN_DTYPE, SAMPLES_DTYPE
 from ..model.machine import default_torque_pi
-from ..model.memo import new_memo
 from .dispatch import controller_step_at
 from .params import (
     COMPARATOR_CODES,
@@ -36,7 +35,6 @@ def control_params(scenario, psi_hat0: complex = 0j) -> ControlParams:
     c = scenario.control
     machine = scenario.controller_machine()
     kp, ti = default_torque_pi(machine, float(scenario.flux_ref))
-    model = machine.model()
     return ControlParams(
         kind=KIND_CODES[c.kind],
         ts=float(c.ts),
@@ -52,7 +50,7 @@ def control_params(scenario, psi_hat0: complex = 0j) -> ControlParams:
         transient_threshold=float(c.transient_threshold),
         psi_hat0=complex(psi_hat0),
         current_shape=1 if c.kind in ("kang_sul", "shyu") else 0,
-        model=model,
+        model=machine.model(),
         delay_compensation=int(bool(c.delay_compensation)),
         torque_kp=float(c.torque_kp if c.torque_kp is not None else kp),
         torque_ti=float(c.torque_ti if c.torque_ti is not None else ti),
@@ -66,7 +64,6 @@ def control_params(scenario, psi_hat0: complex = 0j) -> ControlParams:
         v_th=float(scenario.inverter.threshold_voltage),
         magnetize=float(scenario.operation.magnetize),
         magnetize_periods=int(scenario.magnetize_periods),
-        memo=new_memo(model == scenario.plant_machine().model()),
     )
 
 

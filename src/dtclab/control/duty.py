@@ -158,7 +158,7 @@ def duty_step(cp, cs, k: int, torque_ref: float, smp, vdc: float, omega_m: float
     if cp.delay == 1 and cp.delay_compensation == 1:
         refresh_speed(cp, cs, omega_e)  # the model's constants, kept while the speed stays the same
         psi_s0, psi_r0 = model_advance_from(cp.model, speed_modes(cs), (cs.pc_gain[0], cs.pc_gain[1]), psi, psi_r,
-                                            plan_cur, smp.t[0], vdc, cp.memo[0])
+                                            plan_cur, smp.t[0], vdc)
         if cp.deadtime_compensation == 1:  # through the plan in flight as the inverter applies it
             psi_s0, i0 = _through_flight(cp, cs, plan_cur, psi_s0, psi_r0, smp.t[0], i1, vdc)
     else:

@@ -22,7 +22,6 @@ import numpy as np
 
 from ..model.inverter import vector_voltage
 from .compensation import expected_error
-from ..model.memo import memo_transition
 from ..model.propagation import equilibrium_gain, modes, step, transition_from
 
 
@@ -142,35 +141,25 @@ def rotor_flux_from(mh, psi_s: complex, i_s: complex) -> complex:
 
 
 @numba.njit(cache=True, inline="always")
-def model_advance(mh, omega_e: float, psi_s: complex, psi_r: complex, plan, offset: float, vdc: float, memo=None):
+def model_advance(mh, omega_e: float, psi_s: complex, psi_r: complex, plan, offset: float, vdc: float):
     """Advance the controller's model state from ``offset`` [s] into ``plan`` to that period's end.
 
-    Uses the exact propagator with the controller's own parameters ``mh`` and the measured speed
-    (its transition matrices through the memo record ``memo``, :mod:`dtclab.model.memo`, where
-    one is given).
+    Uses the exact propagator with the controller's own parameters ``mh`` and the measured speed.
     Returns the predicted ``(ψ_s, ψ_r)`` [Wb].
     """
-    return model_advance_from(mh, modes(mh, omega_e), equilibrium_gain(mh, omega_e), psi_s, psi_r, plan, offset, vdc,
-                              memo)
+    return model_advance_from(mh, modes(mh, omega_e), equilibrium_gain(mh, omega_e), psi_s, psi_r, plan, offset, vdc)
 
 
 @numba.njit(cache=True, inline="always")
-def model_advance_from(mh, md, gain, psi_s: complex, psi_r: complex, plan, offset: float, vdc: float, memo=None):
+def model_advance_from(mh, md, gain, psi_s: complex, psi_r: complex, plan, offset: float, vdc: float):
     """:func:`model_advance` with the speed's modes ``md`` and equilibrium gain ``gain`` given
-    (kept by the caller while the speed stays the same, :func:`dtclab.control.prediction.refresh_speed`).
-    Its lengths are mostly bitwise those the engine propagated the plant over in the same period
-    (:func:`~dtclab.model.inverter.plan_segment_end`), so that with the plant's model the memo
-    ``memo`` holds their matrices."""
+    (kept by the caller while the speed stays the same, :func:`dtclab.control.prediction.refresh_speed`)."""
     start = 0.0
     for j in range(plan.n):
         end = start + plan.dur[j]
         w = end - (offset if offset > start else start)
         if w > 0.0:
-            if memo is None:  # (decided when compiling)
-                phi = transition_from(mh, md, w)
-            else:
-                phi = memo_transition(memo, mh, md, w)
-            psi_s, psi_r = step(psi_s, psi_r, vector_voltage(plan.vec[j], vdc), phi, gain)
+            psi_s, psi_r = step(psi_s, psi_r, vector_voltage(plan.vec[j], vdc), transition_from(mh, md, w), gain)
         start = end
     return psi_s, psi_r
 

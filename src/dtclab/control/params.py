@@ -4,13 +4,7 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
-import numpy as np
-
 from ..model.machine import ElectricalModel
-from ..model.memo import new_memo
-
-#: A memo that is off (:mod:`dtclab.model.memo`): the default of :class:`ControlParams`, never written.
-MEMO_OFF = new_memo(False)
 
 # Controller kinds (scenario ``control.kind``).
 CONVENTIONAL = 0
@@ -111,9 +105,6 @@ class ControlParams(NamedTuple):
         The periods that pre-magnetise: plans for periods ``k < magnetize_periods`` are magnetising
         plans (the first period that starts at or after ``magnetize``, an integer so that the
         hand-over is not decided by the rounding of ``k·Ts``; ``Scenario.magnetize_periods``).
-    memo : ndarray (TRANSITION_MEMO_DTYPE, one record)
-        Transition matrices shared with the plant while the model is the plant's
-        (:mod:`dtclab.model.memo`; the default is switched off and never written).
     """
 
     kind: int
@@ -144,4 +135,3 @@ class ControlParams(NamedTuple):
     v_th: float = 0.0
     magnetize: float = 0.0
     magnetize_periods: int = 0
-    memo: np.ndarray = MEMO_OFF

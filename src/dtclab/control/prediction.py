@@ -30,7 +30,6 @@ from __future__ import annotations
 import numba
 
 from ..model.inverter import vector_voltage
-from ..model.memo import memo_transition
 from ..model.propagation import equilibrium_gain, modes, product, stator_current, step, transition_from
 from .compensation import flight_error
 from .estimators import estimate_flux, rotor_flux_from
@@ -90,8 +89,7 @@ def plan_forced_response(cp, cs, plan, vdc: float):
     for j in range(plan.n):
         d = plan.dur[j]
         if d > 0.0:
-            phi = memo_transition(cp.memo[0], cp.model, md, d)
-            psi_s, psi_r = step(psi_s, psi_r, vector_voltage(plan.vec[j], vdc), phi, gain)
+            psi_s, psi_r = step(psi_s, psi_r, vector_voltage(plan.vec[j], vdc), transition_from(cp.model, md, d), gain)
     return psi_s, psi_r
 
 
@@ -103,10 +101,9 @@ def centred_matrices(cp, cs, ta: float, tb: float):
     if t0 < 0.0:
         t0 = 0.0
     md = speed_modes(cs)
-    memo = cp.memo[0]  # the plant takes them from here where its lengths are these (dtclab.model.memo)
-    pz = memo_transition(memo, cp.model, md, 0.25 * t0)
-    pa = memo_transition(memo, cp.model, md, 0.5 * ta)
-    pb = memo_transition(memo, cp.model, md, 0.5 * tb)
+    pz = transition_from(cp.model, md, 0.25 * t0)
+    pa = transition_from(cp.model, md, 0.5 * ta)
+    pb = transition_from(cp.model, md, 0.5 * tb)
     return pz, pa, pb, product(pz, pz), pb, pa, pz
 
 

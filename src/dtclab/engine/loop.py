@@ -31,7 +31,6 @@ from ..control.speed import speed_torque_ref
 from ..model.converter import next_blank_end, pole_voltage, shift_blanking, start_blanking, take_signs
 from ..model.inverter import plan_segment_end, resolve_state, state_voltage
 from ..model.mechanics import advance_coupled
-from ..model.memo import memo_transition
 from ..model.propagation import equilibrium_gain, modes, stator_current, step, transition_from
 from ..model.pulses import drop_short_pulses
 from ..model.sensing import measure_current
@@ -59,8 +58,7 @@ def _record(p, seg, t0: float, h: float, state: int, u: complex, vdc: float, ome
 @numba.njit(cache=True, inline="always")
 def length_transition(m, md, h: float, ts: float, phi_ts, dcache):
     """Φ(h) at the speed of ``md``: Φ(Ts) ``phi_ts`` or one of the lengths of ``dcache``
-    (:func:`dead_time_cache`, followed by the memo record shared with the controller's model,
-    :mod:`dtclab.model.memo`) when ``h`` [s] is one of them, else from the memo or evaluated."""
+    (:func:`dead_time_cache`) when ``h`` [s] is one of them, else evaluated."""
     if h == ts:
         return phi_ts
     if h == dcache[0]:
@@ -71,7 +69,7 @@ def length_transition(m, md, h: float, ts: float, phi_ts, dcache):
         return dcache[5]
     if h == dcache[6]:
         return dcache[7]
-    return memo_transition(dcache[8], m, md, h)
+    return transition_from(m, md, h)
 
 
 @numba.njit(cache=True, inline="always")
@@ -79,7 +77,7 @@ def _advance(m, mech, p, seg, t0: float, h: float, state: int, u: complex, vdc: 
              dcache) -> None:
     """Propagate the plant state ``p`` over [t0, t0 + h) under the voltage ``u`` (commanded ``state``)
     and record the segment. ``dcache`` holds four more lengths with their transition matrices
-    (:func:`dead_time_cache`) and the memo record (:func:`length_transition`). With mechanics, a load step staged in ``p`` (:func:`stage_loads`)
+    (:func:`dead_time_cache`). With mechanics, a load step staged in ``p`` (:func:`stage_loads`)
     inside the interval splits it at its exact time (one within 1e-6 Ts of an end acts at that end)."""
     if mech.enabled:
         _advance_shaft(m, mech, p, seg, t0, h, state, u, vdc, ts)
@@ -235,8 +233,7 @@ def execute_period(k: int, m, mech, sens, inv, vdc: float, ts: float, delay: int
         Transition matrix for a full period, equilibrium gain and :func:`~dtclab.model.propagation.modes`
         at constant speed (:func:`speed_cache`).
     dcache : tuple
-        Four more interval lengths and their transition matrices (:func:`dead_time_cache`), and the
-        transition memo record (:mod:`dtclab.model.memo`).
+        Four more interval lengths and their transition matrices (:func:`dead_time_cache`).
     """
     if inv.min_pulse > 0.0:
         drop_short_pulses(plan, ts, inv.min_pulse, p.switch_state)
@@ -321,7 +318,7 @@ def _references(k: int, t_ref: float, sp, sst, speed_periods, speed_values, fw, 
 
 @numba.njit(cache=True, inline="always")
 def _periods(step, k_start: int, k_end: int, m, mech, sens, inv, vdc: float, ts: float, delay: int,
-             ref_periods, ref_values, cp, cstate, samples, plans, pst, seg, log, drive, check_width: int, memo):
+             ref_periods, ref_values, cp, cstate, samples, plans, pst, seg, log, drive, check_width: int):
     """The period loop of DESIGN.md §2 for the controller ``step`` (the interface of
     :func:`~dtclab.control.dispatch.controller_step`).
 
@@ -344,7 +341,7 @@ def _periods(step, k_start: int, k_end: int, m, mech, sens, inv, vdc: float, ts:
     cs = cstate[0]
     smp = samples[0]
     phi_ts, gain, md = speed_cache(m, mech, p.omega_m, ts)
-    dcache = dead_time_cache(m, md, inv, ts, smp.t[1] if smp.n > 1 else -1.0) + (memo[0],)
+    dcache = dead_time_cache(m, md, inv, ts, smp.t[1] if smp.n > 1 else -1.0)
     sp, speed_periods, speed_values, sstate, fw, loads = drive
     sst = sstate[0]
     outer = sp.enabled != 0 or fw.enabled != 0
@@ -397,19 +394,17 @@ def run_builtin(k_start: int, k_end: int, m, mech, sens, inv, vdc: float, ts: fl
     ``(k, RUNAWAY)`` (see :func:`_periods`).
     """
     return _periods(controller_step, k_start, k_end, m, mech, sens, inv, vdc, ts, delay, ref_periods, ref_values, cp,
-                    cstate, samples, plans, pst, seg, log, drive, 0, cp.memo)
+                    cstate, samples, plans, pst, seg, log, drive, 0)
 
 
 @numba.njit(cache=True)
 def run_user(step, k_start: int, k_end: int, m, mech, sens, inv, vdc: float, ts: float, delay: int,
-             ref_periods, ref_values, cp, cstate, samples, plans, pst, seg, log, drive, width: int, memo):
+             ref_periods, ref_values, cp, cstate, samples, plans, pst, seg, log, drive, width: int):
     """:func:`run_builtin` for a user's compiled controller ``step`` (a first-class function of the
     controller interface, :mod:`dtclab.control.compiled`), checking every plan it writes against
-    ``width`` segments; ``memo`` is the transition memo (:mod:`dtclab.model.memo`: ``cp.memo``
-    where ``cp`` has one, else one that is off). Returns ``(-1, 0)`` or ``(period, code)`` as
-    :func:`_periods`."""
+    ``width`` segments; returns ``(-1, 0)`` or ``(period, code)`` as :func:`_periods`."""
     return _periods(step, k_start, k_end, m, mech, sens, inv, vdc, ts, delay, ref_periods, ref_values, cp, cstate,
-                    samples, plans, pst, seg, log, drive, width, memo)
+                    samples, plans, pst, seg, log, drive, width)
 
 
 @numba.njit(cache=True)
@@ -434,11 +429,9 @@ def take_samples_at(m, sens, pst, samples) -> None:
 
 @numba.njit(cache=True)
 def execute_period_at(k: int, m, mech, sens, inv, vdc: float, ts: float, delay: int, samples, plans, pst, seg,
-                      phi_ts, gain, md, dcache, loads, memo) -> None:
+                      phi_ts, gain, md, dcache, loads) -> None:
     """:func:`execute_period` on whole arrays, with the load steps ``loads = (times, settings)``
-    staged first and the memo ``memo`` (a one-record array, :mod:`dtclab.model.memo`) after
-    ``dcache`` (for the Python loop of user controllers)."""
+    staged first (for the Python loop of user controllers)."""
     if mech.enabled:
         stage_loads(pst[0], loads[0], loads[1], (k + 1) * ts, ts)
-    execute_period(k, m, mech, sens, inv, vdc, ts, delay, samples[0], plans[k], pst[0], seg, phi_ts, gain, md,
-                   dcache + (memo[0],))
+    execute_period(k, m, mech, sens, inv, vdc, ts, delay, samples[0], plans[k], pst[0], seg, phi_ts, gain, md, dcache)

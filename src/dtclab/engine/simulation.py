@@ -27,7 +27,6 @@ from ..model.machine import rpm_to_rad_s
 from ..model.converter import InverterParams, inverter_params
 from ..model.losses import LossModel
 from ..model.mechanics import LOAD_MODELS, MechanicalParams
-from ..model.memo import memo_of, new_memo
 from .metrics import compute_metrics, speed_rms_error
 from .notices import ignored_keys
 from ..model.propagation import stator_current
@@ -99,8 +98,6 @@ def initial_state(sc: Scenario) -> tuple[complex, complex]:
 
 
 _NOTHING = np.zeros(0)
-#: The plain-Python loop's memo: off (a Python controller has no compiled model to share it with)
-_MEMO_OFF = new_memo(False)
 #: ``drive`` without a speed loop, field weakening or load steps (nothing of it is read or written).
 DRIVE_OFF = (NO_SPEED_LOOP, np.zeros(1, dtype=np.int64), np.zeros(1), np.zeros(1, SPEED_STATE_DTYPE), NO_FIELD_WEAKENING,
              (_NOTHING, _NOTHING))
@@ -193,7 +190,7 @@ def _run_compiled_user(run: _Run, ctrl: CompiledController, progress: Optional[P
         k1 = min(k0 + CHUNK_PERIODS, run.n)
         k, fault = run_user(step, k0, k1, run.m, run.mech, run.sens, run.inv, run.vdc, run.ts, run.delay,
                             run.ref_periods, run.ref_values, cp, cstate, run.samples, run.plans, run.pst, run.seg,
-                            run.log, run.drive, ctrl.plan_segments, memo_of(cp))
+                            run.log, run.drive, ctrl.plan_segments)
         if k >= 0 and fault != RUNAWAY:
             raise DtclabInputError("controller.plan", plan_fault_message(run.plans[k + run.delay], k, run.delay, fault))
         _check_health(run, k, k0)
@@ -245,7 +242,7 @@ def _run_python(run: _Run, controller: Controller, progress: Optional[ProgressFn
             take_samples_at(run.m, run.sens, run.pst, run.samples)
             decide(k)
         execute_period_at(k, run.m, run.mech, run.sens, run.inv, run.vdc, run.ts, delay, run.samples, run.plans,
-                          run.pst, run.seg, *speed, dcache, run.drive[5], _MEMO_OFF)
+                          run.pst, run.seg, *speed, dcache, run.drive[5])
         if not plant_state_ok_at(run.pst):
             raise divergence_error(run.sc, run.pst[0], k)
         if delay == 1:
