@@ -305,3 +305,33 @@ def test_an_interrupt_that_surfaces_as_a_system_error_ends_the_command(capsys):
     with pytest.raises(SystemError):
         with cli.guarded():
             raise SystemError("not an interrupt")
+
+
+def test_an_interrupt_that_surfaces_as_an_import_error_ends_the_command(capsys):
+    """A stop signal that lands while an extension module initialises (matplotlib's Agg backend,
+    imported when the first figure is drawn) surfaces as ``ImportError: initialization failed``
+    (seen in CI: SIGINT at a random instant of ``dtclab run``); with the signal recorded it is the
+    interrupt (exit 130), without one a real error; an OSError without a signal stays the one-line
+    write error (exit 1)."""
+    import typer
+
+    from dtclab.common.errors import Interrupted
+    from dtclab.edge import cli
+
+    with pytest.raises(typer.Exit) as stop:
+        with cli.guarded():
+            try:
+                signal.raise_signal(signal.SIGINT)
+            except Interrupted:
+                pass
+            raise ImportError("initialization failed")
+    assert stop.value.exit_code == 130
+    assert capsys.readouterr().err.strip() == "interrupted: nothing written"
+    with pytest.raises(ImportError):
+        with cli.guarded():
+            raise ImportError("not an interrupt")
+    with pytest.raises(typer.Exit) as stop:
+        with cli.guarded():
+            raise OSError(28, "No space left on device", "out/metrics.json")
+    assert stop.value.exit_code == 1
+    assert "cannot write the result: out/metrics.json: No space left on device" in capsys.readouterr().err

@@ -62,10 +62,12 @@ def test_the_phase_series_is_atan2_to_rounding():
 
 
 @numba.njit
-def _steps(z):
+def _complex_each(z, which: int):
+    """``metrics._rotation_step`` of the real parts (0) or ``propagation.small_exp`` (1) of every
+    element, compiled as they run."""
     out = np.empty(z.shape[0], np.complex128)
     for q in range(z.shape[0]):
-        out[q] = _rotation_step(z[q])
+        out[q] = _rotation_step(z[q].real) if which == 0 else small_exp(z[q])
     return out
 
 
@@ -74,7 +76,7 @@ def test_the_rotation_step_is_the_exponential_to_rounding():
     ``e^{jz}`` within 2 ulp for every |z| up to the 0.05 rad it is used for."""
     rng = np.random.default_rng(7)
     z = np.concatenate([rng.uniform(-_SMALL_ANGLE, _SMALL_ANGLE, 20000), [0.0, _SMALL_ANGLE, -_SMALL_ANGLE, 1e-9]])
-    got = _steps(z)
+    got = _complex_each(z.astype(np.complex128), 0)
     assert np.all(np.abs(got.real - np.cos(z)) <= 2.0 * np.spacing(1.0))
     assert np.all(np.abs(got.imag - np.sin(z)) <= 2.0 * np.spacing(np.abs(np.sin(z))) + 1e-300)
 
@@ -91,14 +93,6 @@ def _near_and_from(m, md, dts):
     return out
 
 
-@numba.njit
-def _small_exps(w):
-    out = np.empty(w.shape[0], np.complex128)
-    for q in range(w.shape[0]):
-        out[q] = small_exp(w[q])
-    return out
-
-
 def test_the_small_exponential_is_cmath_exp_to_rounding():
     """``propagation.small_exp`` (series) against ``cmath.exp`` over its whole square |Re|, |Im| <= 0.01:
     within 2 ulp of the result's magnitude."""
@@ -106,7 +100,7 @@ def test_the_small_exponential_is_cmath_exp_to_rounding():
     w = rng.uniform(-SMALL_EXP_LIMIT, SMALL_EXP_LIMIT, 20000) + 1j * rng.uniform(-SMALL_EXP_LIMIT, SMALL_EXP_LIMIT, 20000)
     w = np.concatenate([w, [0j, complex(SMALL_EXP_LIMIT, SMALL_EXP_LIMIT), complex(-SMALL_EXP_LIMIT, -SMALL_EXP_LIMIT)]])
     ref = np.exp(w)
-    assert np.all(np.abs(_small_exps(w) - ref) <= 2.0 * np.spacing(np.abs(ref)))
+    assert np.all(np.abs(_complex_each(w, 1) - ref) <= 2.0 * np.spacing(np.abs(ref)))
 
 
 @pytest.mark.parametrize("preset", ["kaboli2008", "shyu2010-0.37kW"])

@@ -119,18 +119,27 @@ def guarded(interrupted: Callable[[Interrupted], str] = _nothing_written) -> Ite
             stops.check()
         except (DtclabInputError, DtclabRunError) as exc:
             fail(exc)
-        except (KeyboardInterrupt, SystemError) as exc:  # Interrupted, or a SIGINT before the handlers were in place
-            if isinstance(exc, SystemError):  # a stop signal's exception set while a compiled call returned
-                if not stops.pending:  # ("… returned a result with an exception set"): the signal is recorded
-                    raise
-                exc = Interrupted(stops.pending[0])
-            stop = exc if isinstance(exc, Interrupted) else Interrupted(signal.SIGINT)
-            stop.written.extend(p for p in written if p not in stop.written)
-            _err.print(interrupted(stop), soft_wrap=True)
-            raise typer.Exit(code=stop.exit_code) from None
-        except OSError as exc:  # e.g. a disk that fills up while the files are written
-            where = f"{exc.filename}: " if exc.filename else ""
-            fail(DtclabRunError(f"cannot write the result: {where}{exc.strerror or exc}"))
+        except KeyboardInterrupt as exc:  # Interrupted, or a SIGINT before the handlers were in place
+            _stopped(exc if isinstance(exc, Interrupted) else Interrupted(signal.SIGINT), written, interrupted)
+        except Exception as exc:
+            # A stop signal's exception that C code turned into one of its own — "SystemError: …
+            # returned a result with an exception set" (a compiled call returning), "ImportError:
+            # initialization failed" (an extension module being imported, as matplotlib's Agg
+            # backend when the first figure is drawn): with the signal recorded it is the interrupt.
+            if stops.pending:
+                _stopped(Interrupted(stops.pending[0]), written, interrupted)
+            if isinstance(exc, OSError):  # e.g. a disk that fills up while the files are written
+                where = f"{exc.filename}: " if exc.filename else ""
+                fail(DtclabRunError(f"cannot write the result: {where}{exc.strerror or exc}"))
+            raise
+
+
+def _stopped(stop: Interrupted, written: list, interrupted: Callable[[Interrupted], str]) -> None:
+    """Say that the command was stopped (``interrupted(stop)``, with the paths written whole) and
+    exit 130 or 143."""
+    stop.written.extend(p for p in written if p not in stop.written)
+    _err.print(interrupted(stop), soft_wrap=True)
+    raise typer.Exit(code=stop.exit_code) from None
 
 
 def _print_warnings(metrics: dict) -> None:

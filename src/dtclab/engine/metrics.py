@@ -50,6 +50,7 @@ import numpy as np
 
 from ..common.errors import DtclabRunError
 from ..model.losses import LossModel, inverter_losses
+from ..model.propagation import INV_FACTORIALS
 from .trajectory import GAUSS_W, GAUSS_X, gauss_nodes, sub_intervals
 
 #: Most quadrature nodes the metrics of one run may use (memory guard: about 120 bytes each, so
@@ -118,9 +119,7 @@ def mean_angular_speed(t, x, w, stride: int = 1) -> float:
     return (sw * stp - st * sp) / den
 
 
-#: ``1/k!`` and ``1/(2k + 1)``, the series' coefficients as products (a division by a constant
-#: is not turned into a multiplication, whose rounding differs, and costs ~10× as much)
-_INV_FACT = tuple(1.0 / math.factorial(k) for k in range(9))
+#: ``1/(2k + 1)``, the atan series' coefficients as products (as ``propagation.INV_FACTORIALS``)
 _INV_ODD = tuple(1.0 / (2 * k + 1) for k in range(10))
 #: ``|ω·dt|`` [rad] up to which :func:`_rotation_step` takes the series.
 _SMALL_ANGLE = 0.05
@@ -136,8 +135,8 @@ def _rotation_step(z: float) -> complex:
     6e-18: within rounding; a cosine stopped at ``z⁶/6!``, as it was before, is off by up to
     1e-15, 4 ulp, at 0.05 rad)."""
     z2 = z * z
-    c = 1.0 - z2 * (0.5 - z2 * (_INV_FACT[4] - z2 * (_INV_FACT[6] - z2 * _INV_FACT[8])))
-    sn = z * (1.0 - z2 * (_INV_FACT[3] - z2 * (_INV_FACT[5] - z2 * _INV_FACT[7])))
+    c = 1.0 - z2 * (0.5 - z2 * (INV_FACTORIALS[4] - z2 * (INV_FACTORIALS[6] - z2 * INV_FACTORIALS[8])))
+    sn = z * (1.0 - z2 * (INV_FACTORIALS[3] - z2 * (INV_FACTORIALS[5] - z2 * INV_FACTORIALS[7])))
     return complex(c, sn)
 
 

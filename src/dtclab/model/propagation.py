@@ -28,14 +28,14 @@ import numba
 import numpy as np
 
 _SERIES_LIMIT = 0.05  # |z| below which cosh(z) and sinh(z)/z use their Taylor series (next term < 1e-20)
-#: The series' last coefficients as products: a division by a constant is not folded into a
-#: multiplication (their roundings may differ) and, first in the Horner chain, it delayed every
-#: transition matrix (~10 % of its cost). The innermost term is below 7e-8 of its neighbour, so its
-#: last-bit change reaches Φ with a probability of order 1e-8 per evaluation: measured bitwise the
-#: same Φ on 6e6 random intervals of 0–133 µs at 100, 1300 and 3000 rpm, and the exactness
-#: reference (``tests/test_exactness_reference.py``) unchanged.
-_INV_8FACT = 1.0 / 40320.0
-_INV_9FACT = 1.0 / 362880.0
+#: ``1/k!`` for k = 0…9, series coefficients as products: a division by a constant is not folded
+#: into a multiplication (their roundings may differ) and costs ~10× as much. In
+#: :func:`transition_from` the two innermost terms use them (first in the Horner chain, their
+#: divisions delayed every transition matrix, ~10 % of its cost); the innermost term is below 7e-8
+#: of its neighbour, so its last-bit change reaches Φ with a probability of order 1e-8 per
+#: evaluation: measured bitwise the same Φ on 6e6 random intervals of 0–133 µs at 100, 1300 and
+#: 3000 rpm, and the exactness reference (``tests/test_exactness_reference.py``) unchanged.
+INV_FACTORIALS = tuple(1.0 / math.factorial(k) for k in range(10))
 
 
 @numba.njit(cache=True)
@@ -93,14 +93,13 @@ def _series_transition(m, md, dt: float, z: complex, emu: complex):
     series of ``cosh z`` and ``sinh(z)/z``."""
     delta = md[1]
     z2 = z * z
-    ch = emu * (1.0 + z2 * (0.5 + z2 * (1.0 / 24.0 + z2 * (1.0 / 720.0 + z2 * _INV_8FACT))))
-    sh = emu * dt * (1.0 + z2 * (1.0 / 6.0 + z2 * (1.0 / 120.0 + z2 * (1.0 / 5040.0 + z2 * _INV_9FACT))))
+    ch = emu * (1.0 + z2 * (0.5 + z2 * (1.0 / 24.0 + z2 * (1.0 / 720.0 + z2 * INV_FACTORIALS[8]))))
+    sh = emu * dt * (1.0 + z2 * (1.0 / 6.0 + z2 * (1.0 / 120.0 + z2 * (1.0 / 5040.0 + z2 * INV_FACTORIALS[9]))))
     return ch + sh * delta, sh * m.a12, sh * m.a21, ch - sh * delta
 
 
 #: ``|Re w|``, ``|Im w|`` up to which :func:`small_exp` takes ``e^w`` by its series.
 SMALL_EXP_LIMIT = 0.01
-_FACT = tuple(1.0 / math.factorial(k) for k in range(9))
 
 
 @numba.njit(cache=True, inline="always")
@@ -110,7 +109,7 @@ def small_exp(w: complex) -> complex:
     half an ulp of ``cmath.exp``, at a fraction of its three libm calls)."""
     x = w.real
     y = w.imag
-    f = _FACT
+    f = INV_FACTORIALS
     ex = 1.0 + x * (1.0 + x * (f[2] + x * (f[3] + x * (f[4] + x * (f[5] + x * (f[6] + x * f[7]))))))
     y2 = y * y
     c = 1.0 - y2 * (f[2] - y2 * (f[4] - y2 * f[6]))
