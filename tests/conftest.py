@@ -18,6 +18,14 @@ def pytest_sessionstart(session):
             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
 
 
+def pytest_collection_modifyitems(session, config, items):
+    """Tests marked ``late`` run after all the others, in their order: a child process that loads
+    the kernels the suite has compiled by then, instead of compiling the period loop beside the
+    test process (which compiles it too) on a cold cache."""
+    items[:] = [t for t in items if t.get_closest_marker("late") is None] + \
+        [t for t in items if t.get_closest_marker("late") is not None]
+
+
 def pytest_sessionfinish(session, exitstatus):
     warmup = getattr(session.config, "dtclab_warmup", None)
     if warmup is not None and warmup.poll() is None:
