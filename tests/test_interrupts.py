@@ -283,11 +283,17 @@ def test_an_interrupt_whose_exception_was_dropped_still_ends_the_command(capsys)
     assert capsys.readouterr().err.strip() == "interrupted after out/run had been written whole"
 
 
-def test_an_interrupt_that_surfaces_as_a_system_error_ends_the_command(capsys):
-    """A stop signal whose handler raised while a compiled call was returning surfaces as
-    ``SystemError: CPUDispatcher(…) returned a result with an exception set`` (seen in
-    ``dtclab reproduce`` about once in twenty random SIGTERMs); with the signal recorded it is the
-    interrupt (exit 143), without one it is a real error."""
+@pytest.mark.parametrize("signum, error", [
+    (signal.SIGTERM, SystemError("CPUDispatcher(<function gauss_nodes>) returned a result with an exception set")),
+    (signal.SIGINT, ImportError("initialization failed")),
+])
+def test_an_interrupt_that_c_code_turned_into_another_error_ends_the_command(capsys, signum, error):
+    """A stop signal whose handler raised inside C code surfaces as that code's own error:
+    ``SystemError: CPUDispatcher(…) returned a result with an exception set`` while a compiled
+    call returned (seen in ``dtclab reproduce`` about once in twenty random SIGTERMs), ``ImportError:
+    initialization failed`` while an extension module initialised (matplotlib's Agg backend, when
+    the first figure is drawn: seen in CI, a SIGINT at a random instant of ``dtclab run``). With
+    the signal recorded it is the interrupt (exit 128 + signal), without one a real error."""
     import typer
 
     from dtclab.common.errors import Interrupted
@@ -296,40 +302,22 @@ def test_an_interrupt_that_surfaces_as_a_system_error_ends_the_command(capsys):
     with pytest.raises(typer.Exit) as stop:
         with cli.guarded():
             try:
-                signal.raise_signal(signal.SIGTERM)
+                signal.raise_signal(signum)
             except Interrupted:
                 pass
-            raise SystemError("CPUDispatcher(<function gauss_nodes>) returned a result with an exception set")
-    assert stop.value.exit_code == 143
-    assert "interrupted" in capsys.readouterr().err
-    with pytest.raises(SystemError):
-        with cli.guarded():
-            raise SystemError("not an interrupt")
-
-
-def test_an_interrupt_that_surfaces_as_an_import_error_ends_the_command(capsys):
-    """A stop signal that lands while an extension module initialises (matplotlib's Agg backend,
-    imported when the first figure is drawn) surfaces as ``ImportError: initialization failed``
-    (seen in CI: SIGINT at a random instant of ``dtclab run``); with the signal recorded it is the
-    interrupt (exit 130), without one a real error; an OSError without a signal stays the one-line
-    write error (exit 1)."""
-    import typer
-
-    from dtclab.common.errors import Interrupted
-    from dtclab.edge import cli
-
-    with pytest.raises(typer.Exit) as stop:
-        with cli.guarded():
-            try:
-                signal.raise_signal(signal.SIGINT)
-            except Interrupted:
-                pass
-            raise ImportError("initialization failed")
-    assert stop.value.exit_code == 130
+            raise error
+    assert stop.value.exit_code == 128 + signum
     assert capsys.readouterr().err.strip() == "interrupted: nothing written"
-    with pytest.raises(ImportError):
+    with pytest.raises(type(error)):
         with cli.guarded():
-            raise ImportError("not an interrupt")
+            raise type(error)("not an interrupt")
+
+
+def test_an_os_error_without_a_signal_is_the_one_line_write_error(capsys):
+    import typer
+
+    from dtclab.edge import cli
+
     with pytest.raises(typer.Exit) as stop:
         with cli.guarded():
             raise OSError(28, "No space left on device", "out/metrics.json")
