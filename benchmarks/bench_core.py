@@ -107,8 +107,10 @@ def main() -> None:
     rk4 = (time.perf_counter() - t0) / args.seconds
     delta_rk4 = np.sqrt(max(mean2 / mean**2 - 1.0, 0.0))
 
+    verdict = "meets" if ours <= MS_PER_SECOND_TARGET * 1e-3 else "misses"
     print(f"dtclab exact engine : {ours * 1e3:8.3f} ms per simulated second "
-          f"({1.0 / ours:,.0f}x faster than real time; target >= 300x)")
+          f"({1.0 / ours:,.0f}x faster than real time; issue #2's target >= 300x; issue #16's <= "
+          f"{MS_PER_SECOND_TARGET:g} ms: {verdict})")
     print(f"fixed-step RK4 1 us : {rk4 * 1e3:8.3f} ms per simulated second ({1.0 / rk4:,.0f}x real time)")
     print(f"ratio RK4 / dtclab  : {rk4 / ours:8.1f}")
     print(f"ripple factor       : dtclab {res.metrics['ripple_factor']:.4f}, RK4 {delta_rk4:.4f} "
@@ -118,6 +120,9 @@ def main() -> None:
         subprocess.run([sys.executable, __file__, "--inverter-only", "--default-allocator", "--seconds",
                         str(args.seconds), "--repeat", str(args.repeat), "--rounds", str(args.rounds)], check=True)
 
+
+#: Issue #16's bound on conventional DTC with metrics [ms per simulated second].
+MS_PER_SECOND_TARGET = 1.0
 
 REAL_INVERTER = {"inverter.dead_time": 2e-6, "inverter.threshold_voltage": 1.0, "inverter.on_resistance": 0.01,
                  "inverter.min_pulse": 0.5e-6}

@@ -2,9 +2,12 @@
 
 Part 1 times ``compute_points`` (what a sweep worker runs: scenario, engine, metrics) for the
 points of ``bench_sweep.py`` (0.2 s runs, 0.1 s settle), per controller kind, and prints the
-cost per point and per simulated period, with the ratio to conventional DTC; then the compiled
-period loop alone (controller and exact propagation, no metrics) per period at 1300 rpm. Goals
-(issue #12): DTC-SVM, deadbeat and MPTC with N = 1 within 2x conventional.
+cost per point and per simulated period, with the ratio to conventional DTC and the verdict
+against issue #16's bound (every controller within :data:`PERIOD_TARGET` = 2x conventional per
+period); then the compiled period loop alone (controller and exact propagation, no metrics) per
+period at 1300 rpm. A second table divides each point's cost by its recorded exact segments
+(every segment is one exact propagation and one quadrature sub-interval or more): how the cost
+per period follows the segments a controller's plans make.
 
 Part 1b times the user controllers of ``examples/``: the compiled FS-MPTC
 (``mpc_controller.py``, a ``CompiledController``) against the built-in ``mptc`` with N = 1
@@ -37,7 +40,7 @@ from dtclab.engine.simulation import _Run
 from dtclab.model.machine import machine_preset
 from dtclab.model.propagation import modes, transition, transition_from
 from dtclab.runs.sweep import _warm_up, compute_points
-from dtclab.input.sweepspec import load_sweep
+from dtclab.input.sweepspec import load_sweep, point_scenario
 
 #: (label, control overrides) of every built-in controller timed
 KINDS = (("conventional", {}), ("predictive", {}), ("kang_sul", {}), ("shyu", {}), ("svm", {}),
@@ -120,6 +123,20 @@ def _loop(m, omega_e, dts, how: int):
     return acc
 
 
+#: Issue #16's bound on every built-in controller's cost per period, conventional DTC = 1.
+PERIOD_TARGET = 2.0
+
+
+def _segments_per_period(sweep) -> float:
+    """Recorded exact segments per period over the sweep's points (each point simulated once)."""
+    segments = periods = 0
+    for p in sweep.points:
+        res = dtclab.simulate(point_scenario(sweep.base, p.overrides))
+        segments += res.segments.size
+        periods += res.scenario.n_periods
+    return segments / periods
+
+
 def _best(fn, repeat: int) -> float:
     best = float("inf")
     for _ in range(repeat):
@@ -155,11 +172,19 @@ def main() -> None:
             point[label] = min(point[label], _best(lambda: compute_points(sweep.base, items), 1) / len(items))
             loop[label] = min(loop[label], _loop_cost(sc, 1))
     ref, ref_loop = point["conventional"], loop["conventional"]
+    segments = {label: _segments_per_period(sweep) for label, (sweep, _, _) in jobs.items()}
+    per_segment = {label: point[label] / segments[label] for label in jobs}
     for label, (sweep, _, _) in jobs.items():
         periods = sweep.points[0].periods
+        verdict = "meets" if point[label] / ref <= PERIOD_TARGET else "misses"
         print(f"  {label:12s}: {point[label] * 1e3:6.3f} ms per point, {point[label] / periods * 1e6:5.2f} us per "
-              f"period ({point[label] / ref:5.2f}x conventional) | loop {loop[label] * 1e9:7.1f} ns per period "
-              f"({loop[label] / ref_loop:5.2f}x conventional)")
+              f"period ({point[label] / ref:5.2f}x conventional: {verdict} <= {PERIOD_TARGET:g}x) | loop "
+              f"{loop[label] * 1e9:7.1f} ns per period ({loop[label] / ref_loop:5.2f}x conventional)")
+    print("  per exact segment (the point's cost / its segments; a view of the engine's cost, not the issue's target):")
+    for label, (sweep, _, _) in jobs.items():
+        print(f"  {label:12s}: {segments[label]:5.2f} segments per period, "
+              f"{per_segment[label] / sweep.points[0].periods * 1e6:5.2f} us per segment "
+              f"({per_segment[label] / per_segment['conventional']:5.2f}x conventional)")
 
     print("part 1b: user controllers of examples/ against the built-in mptc (N = 1), 1300 rpm, best of", args.repeat)
     compiled = _example("mpc_controller").COMPILED_MPC

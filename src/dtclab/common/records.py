@@ -110,6 +110,10 @@ CONTROLLER_STATE_FIELDS = [
     ("mp_cost", np.float64, (MAX_HORIZON + 1,)),  # cost so far
     ("mp_v", np.int64, (MAX_HORIZON + 1,)),  # candidate being tried
     ("mp_seq", np.int64, (MAX_HORIZON,)),  # best sequence found
+    ("mp_first_cost", np.float64, (7,)),  # the root's seven candidates: stage cost,
+    ("mp_first_s", np.complex128, (7,)),  # state after it [Wb],
+    ("mp_first_r", np.complex128, (7,)),
+    ("mp_first_sw", np.int64, (7,)),  # switching state after it
     # dead-time compensation of the flux estimator (control/compensation.py)
     ("cmd_state", np.int64),  # commanded state at the start of the last plan walked
     ("cmd_walked", np.int64),  # 0 until the first plan has been walked

@@ -38,14 +38,14 @@ from .prediction import free_response, issue_forced, state_at_apply
 
 
 @numba.njit(cache=True, inline="always")
-def stage_cost(cp, cs, fs: complex, fr: complex, v: int, sw_prev: int, torque_ref: float, flux_ref: float,
-               vdc: float):
+def stage_cost(cp, cs, fs: complex, fr: complex, v: int, u: complex, sw_prev: int, torque_ref: float,
+               flux_ref: float):
     """One step of the search from the free response ``(fs, fr)`` [Wb] of the state before it, for
-    the references ``torque_ref`` [N·m] and ``flux_ref`` [Wb].
+    the references ``torque_ref`` [N·m] and ``flux_ref`` [Wb]: vector ``v`` (voltage ``u`` [V],
+    ``vector_voltage(v, vdc)``) applied for one period.
 
-    Returns ``(cost, ψ_s, ψ_r, switching state)`` after applying vector ``v`` for one period.
+    Returns ``(cost, ψ_s, ψ_r, switching state)`` after it.
     """
-    u = vector_voltage(v, vdc)
     ps = fs + cs.pc_force[0] * u
     pr = fr + cs.pc_force[1] * u
     st = resolve_state(v, sw_prev)
@@ -55,14 +55,22 @@ def stage_cost(cp, cs, fs: complex, fr: complex, v: int, sw_prev: int, torque_re
 
 
 @numba.njit(cache=True, inline="always")
-def _best_step(cp, cs, fs: complex, fr: complex, sw: int, torque_ref: float, flux_ref: float, vdc: float):
+def _voltages(vdc: float):
+    """The seven vectors' voltages [V] (``vector_voltage``, once per search instead of once per node)."""
+    return (vector_voltage(0, vdc), vector_voltage(1, vdc), vector_voltage(2, vdc), vector_voltage(3, vdc),
+            vector_voltage(4, vdc), vector_voltage(5, vdc), vector_voltage(6, vdc))
+
+
+@numba.njit(cache=True, inline="always")
+def _best_step(cp, cs, fs: complex, fr: complex, sw: int, torque_ref: float, flux_ref: float, us):
+    """The cheapest of the seven vectors from ``(fs, fr)``: the first of equal costs, in vector order."""
     best = np.inf
     bv = 0
     bs = fs
     br = fr
     bst = sw
     for v in range(7):
-        c, ps, pr, st = stage_cost(cp, cs, fs, fr, v, sw, torque_ref, flux_ref, vdc)
+        c, ps, pr, st = stage_cost(cp, cs, fs, fr, v, us[v], sw, torque_ref, flux_ref)
         if c < best:
             best = c
             bv = v
@@ -72,22 +80,59 @@ def _best_step(cp, cs, fs: complex, fr: complex, sw: int, torque_ref: float, flu
     return best, bv, bs, br, bst
 
 
+@numba.njit(cache=True, inline="always")
+def _first_step(cp, cs, fs: complex, fr: complex, sw: int, torque_ref: float, flux_ref: float, us):
+    """:func:`_best_step` from the search's root, keeping the seven candidates in ``cs.mp_first_*``
+    (the branch-and-bound's first level reads them instead of evaluating them again)."""
+    best = np.inf
+    bv = -1
+    for v in range(7):
+        c, ps, pr, st = stage_cost(cp, cs, fs, fr, v, us[v], sw, torque_ref, flux_ref)
+        cs.mp_first_cost[v] = c
+        cs.mp_first_s[v] = ps
+        cs.mp_first_r[v] = pr
+        cs.mp_first_sw[v] = st
+        if c < best:
+            best = c
+            bv = v
+    if bv < 0:  # no finite cost (as _best_step: vector 0 and the state unchanged)
+        return best, 0, fs, fr, sw
+    return best, bv, cs.mp_first_s[bv], cs.mp_first_r[bv], cs.mp_first_sw[bv]
+
+
 @numba.njit(cache=True)
 def mptc_search(cp, cs, ps0: complex, pr0: complex, sw0: int, torque_ref: float, flux_ref: float, vdc: float):
     """Cheapest vector sequence over ``cp.horizon`` periods from ``(ψ_s0, ψ_r0)`` and switching
     state ``sw0`` for the references ``torque_ref`` [N·m], ``flux_ref`` [Wb]: returns ``(first vector,
-    its horizon cost)``; the sequence is left in ``cs.mp_seq``."""
+    its horizon cost)``; the sequence is left in ``cs.mp_seq``.
+
+    The depth-first search visits the sequences in vector order and keeps a sequence only where it
+    is strictly cheaper than the best so far (the greedy one first). The root's seven candidates
+    are evaluated once (:func:`_first_step`, for the greedy bound and the search's first level) and
+    the last level is scanned in a plain loop: the same candidates in the same order, compared
+    with the same numbers — the same optimum, bit for bit — at less bookkeeping per node. With
+    N = 2 the leaves of the greedy first vector are skipped: they are the greedy's second step, the
+    same states and the same sums (an IEEE addition is commutative: the search's ``c₂ + (c₁ + 0)``
+    is the greedy's ``c₁ + c₂``), so none is strictly below the greedy cost, which bounds ``best``:
+    none could replace it. (The same holds for the greedy prefix at any N, but the prefix test
+    made the N = 1 path 4 % slower, measured: the one compiled function grew.)
+    """
     n = cp.horizon
+    us = _voltages(vdc)
     fs, fr = free_response(cs, ps0, pr0)
-    best, v1, s, r, sw = _best_step(cp, cs, fs, fr, sw0, torque_ref, flux_ref, vdc)
-    cs.mp_seq[0] = v1
     if n == 1:
+        best, v1, _, _, _ = _best_step(cp, cs, fs, fr, sw0, torque_ref, flux_ref, us)
+        cs.mp_seq[0] = v1
         return v1, best
+    best, v1, s, r, sw = _first_step(cp, cs, fs, fr, sw0, torque_ref, flux_ref, us)
+    cs.mp_seq[0] = v1
     for d in range(1, n):  # the greedy sequence: the first bound
         fs2, fr2 = free_response(cs, s, r)
-        c, v, s, r, sw = _best_step(cp, cs, fs2, fr2, sw, torque_ref, flux_ref, vdc)
+        c, v, s, r, sw = _best_step(cp, cs, fs2, fr2, sw, torque_ref, flux_ref, us)
         best += c
         cs.mp_seq[d] = v
+    # (N = 2, a finite greedy cost: its first vector's leaves are the greedy's own second step)
+    skip = v1 if n == 2 and cs.mp_first_cost[v1] < np.inf else -1
     cs.mp_s[0] = fs
     cs.mp_r[0] = fr
     cs.mp_sw[0] = sw0
@@ -100,16 +145,29 @@ def mptc_search(cp, cs, ps0: complex, pr0: complex, sw0: int, torque_ref: float,
             d -= 1
             continue
         cs.mp_v[d] = v
-        c, ps, pr, st = stage_cost(cp, cs, cs.mp_s[d], cs.mp_r[d], v, cs.mp_sw[d], torque_ref, flux_ref, vdc)
+        if d == 0 and v == skip:
+            continue  # its leaves are the greedy's second step: none is below the greedy cost, nor below best
+        if d == 0:
+            c = cs.mp_first_cost[v]
+            ps = cs.mp_first_s[v]
+            pr = cs.mp_first_r[v]
+            st = cs.mp_first_sw[v]
+        else:
+            c, ps, pr, st = stage_cost(cp, cs, cs.mp_s[d], cs.mp_r[d], v, us[v], cs.mp_sw[d], torque_ref, flux_ref)
         c += cs.mp_cost[d]
         if c >= best:
             continue
-        if d == n - 1:
-            best = c
-            for j in range(n):
-                cs.mp_seq[j] = cs.mp_v[j]
-            continue
         fs2, fr2 = free_response(cs, ps, pr)
+        if d == n - 2:  # the last level: its seven leaves in a plain loop
+            for w in range(7):
+                c2, _, _, _ = stage_cost(cp, cs, fs2, fr2, w, us[w], st, torque_ref, flux_ref)
+                c2 += c
+                if c2 < best:
+                    best = c2
+                    for j in range(d + 1):
+                        cs.mp_seq[j] = cs.mp_v[j]
+                    cs.mp_seq[d + 1] = w
+            continue
         cs.mp_s[d + 1] = fs2
         cs.mp_r[d + 1] = fr2
         cs.mp_sw[d + 1] = st
