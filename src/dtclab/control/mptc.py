@@ -62,8 +62,10 @@ def _voltages(vdc: float):
 
 
 @numba.njit(cache=True, inline="always")
-def _best_step(cp, cs, fs: complex, fr: complex, sw: int, torque_ref: float, flux_ref: float, us):
-    """The cheapest of the seven vectors from ``(fs, fr)``: the first of equal costs, in vector order."""
+def _best_step(cp, cs, fs: complex, fr: complex, sw: int, torque_ref: float, flux_ref: float, us, keep: bool):
+    """The cheapest of the seven vectors from ``(fs, fr)``: the first of equal costs, in vector order.
+    With ``keep`` (a constant at each call: the search's root) the seven candidates are kept in
+    ``cs.mp_first_*``, for the branch-and-bound's first level to read instead of evaluating them again."""
     best = np.inf
     bv = 0
     bs = fs
@@ -71,6 +73,11 @@ def _best_step(cp, cs, fs: complex, fr: complex, sw: int, torque_ref: float, flu
     bst = sw
     for v in range(7):
         c, ps, pr, st = stage_cost(cp, cs, fs, fr, v, us[v], sw, torque_ref, flux_ref)
+        if keep:
+            cs.mp_first_cost[v] = c
+            cs.mp_first_s[v] = ps
+            cs.mp_first_r[v] = pr
+            cs.mp_first_sw[v] = st
         if c < best:
             best = c
             bv = v
@@ -78,26 +85,6 @@ def _best_step(cp, cs, fs: complex, fr: complex, sw: int, torque_ref: float, flu
             br = pr
             bst = st
     return best, bv, bs, br, bst
-
-
-@numba.njit(cache=True, inline="always")
-def _first_step(cp, cs, fs: complex, fr: complex, sw: int, torque_ref: float, flux_ref: float, us):
-    """:func:`_best_step` from the search's root, keeping the seven candidates in ``cs.mp_first_*``
-    (the branch-and-bound's first level reads them instead of evaluating them again)."""
-    best = np.inf
-    bv = -1
-    for v in range(7):
-        c, ps, pr, st = stage_cost(cp, cs, fs, fr, v, us[v], sw, torque_ref, flux_ref)
-        cs.mp_first_cost[v] = c
-        cs.mp_first_s[v] = ps
-        cs.mp_first_r[v] = pr
-        cs.mp_first_sw[v] = st
-        if c < best:
-            best = c
-            bv = v
-    if bv < 0:  # no finite cost (as _best_step: vector 0 and the state unchanged)
-        return best, 0, fs, fr, sw
-    return best, bv, cs.mp_first_s[bv], cs.mp_first_r[bv], cs.mp_first_sw[bv]
 
 
 @numba.njit(cache=True)
@@ -108,8 +95,8 @@ def mptc_search(cp, cs, ps0: complex, pr0: complex, sw0: int, torque_ref: float,
 
     The depth-first search visits the sequences in vector order and keeps a sequence only where it
     is strictly cheaper than the best so far (the greedy one first). The root's seven candidates
-    are evaluated once (:func:`_first_step`, for the greedy bound and the search's first level) and
-    the last level is scanned in a plain loop: the same candidates in the same order, compared
+    are evaluated once (:func:`_best_step` keeps them, for the greedy bound and the search's first
+    level) and the last level is scanned in a plain loop: the same candidates in the same order, compared
     with the same numbers — the same optimum, bit for bit — at less bookkeeping per node. With
     N = 2 the leaves of the greedy first vector are skipped: they are the greedy's second step, the
     same states and the same sums (an IEEE addition is commutative: the search's ``c₂ + (c₁ + 0)``
@@ -121,14 +108,14 @@ def mptc_search(cp, cs, ps0: complex, pr0: complex, sw0: int, torque_ref: float,
     us = _voltages(vdc)
     fs, fr = free_response(cs, ps0, pr0)
     if n == 1:
-        best, v1, _, _, _ = _best_step(cp, cs, fs, fr, sw0, torque_ref, flux_ref, us)
+        best, v1, _, _, _ = _best_step(cp, cs, fs, fr, sw0, torque_ref, flux_ref, us, False)
         cs.mp_seq[0] = v1
         return v1, best
-    best, v1, s, r, sw = _first_step(cp, cs, fs, fr, sw0, torque_ref, flux_ref, us)
+    best, v1, s, r, sw = _best_step(cp, cs, fs, fr, sw0, torque_ref, flux_ref, us, True)
     cs.mp_seq[0] = v1
     for d in range(1, n):  # the greedy sequence: the first bound
         fs2, fr2 = free_response(cs, s, r)
-        c, v, s, r, sw = _best_step(cp, cs, fs2, fr2, sw, torque_ref, flux_ref, us)
+        c, v, s, r, sw = _best_step(cp, cs, fs2, fr2, sw, torque_ref, flux_ref, us, False)
         best += c
         cs.mp_seq[d] = v
     # (N = 2, a finite greedy cost: its first vector's leaves are the greedy's own second step)
