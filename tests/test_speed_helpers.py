@@ -11,9 +11,10 @@ import pytest
 
 from dtclab.common.records import SEGMENT_DTYPE
 from dtclab.engine.borrow import borrowed
-from dtclab.engine.metrics import _SMALL_ANGLE, _rotation_step, _small_angle
+from dtclab.engine.metrics import _SMALL_ANGLE, _small_angle
 from dtclab.model.machine import machine_preset
-from dtclab.model.propagation import SMALL_EXP_LIMIT, magnitude, modes, small_exp, transition_from, transition_near
+from dtclab.model.propagation import (SMALL_EXP_LIMIT, magnitude, modes, small_exp, transition_from, transition_near,
+                                      unit_rotation)
 
 
 @numba.njit
@@ -63,16 +64,16 @@ def test_the_phase_series_is_atan2_to_rounding():
 
 @numba.njit
 def _complex_each(z, which: int):
-    """``metrics._rotation_step`` of the real parts (0) or ``propagation.small_exp`` (1) of every
+    """``propagation.unit_rotation`` of the real parts (0) or ``propagation.small_exp`` (1) of every
     element, compiled as they run."""
     out = np.empty(z.shape[0], np.complex128)
     for q in range(z.shape[0]):
-        out[q] = _rotation_step(z[q].real) if which == 0 else small_exp(z[q])
+        out[q] = unit_rotation(z[q].real) if which == 0 else small_exp(z[q])
     return out
 
 
 def test_the_rotation_step_is_the_exponential_to_rounding():
-    """The metrics' rotation steps (``metrics._rotation_step``, its coefficients as products):
+    """The metrics' rotation steps (``propagation.unit_rotation``, its coefficients as products):
     ``e^{jz}`` within 2 ulp for every |z| up to the 0.05 rad it is used for."""
     rng = np.random.default_rng(7)
     z = np.concatenate([rng.uniform(-_SMALL_ANGLE, _SMALL_ANGLE, 20000), [0.0, _SMALL_ANGLE, -_SMALL_ANGLE, 1e-9]])

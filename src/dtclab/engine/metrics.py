@@ -50,7 +50,7 @@ import numpy as np
 
 from ..common.errors import DtclabRunError
 from ..model.losses import LossModel, inverter_losses
-from ..model.propagation import INV_FACTORIALS
+from ..model.propagation import SMALL_ROTATION, unit_rotation
 from .trajectory import GAUSS_W, GAUSS_X, gauss_nodes, sub_intervals
 
 #: Most quadrature nodes the metrics of one run may use (memory guard: about 120 bytes each, so
@@ -121,23 +121,12 @@ def mean_angular_speed(t, x, w, stride: int = 1) -> float:
 
 #: ``1/(2k + 1)``, the atan series' coefficients as products (as ``propagation.INV_FACTORIALS``)
 _INV_ODD = tuple(1.0 / (2 * k + 1) for k in range(10))
-#: ``|ω·dt|`` [rad] up to which :func:`_rotation_step` takes the series.
-_SMALL_ANGLE = 0.05
+#: ``|ω·dt|`` [rad] up to which :func:`_rotation` takes its step by the series
+#: (:func:`~dtclab.model.propagation.unit_rotation`).
+_SMALL_ANGLE = SMALL_ROTATION
 #: ``|y/x|`` up to which :func:`_small_angle` takes the series: the flux turns by up to ~0.08 rad
 #: between two phase samples at 1300 rpm (an active vector turns it faster than its mean speed).
 _SMALL_RATIO = 0.1
-
-
-@numba.njit(cache=True, inline="always")
-def _rotation_step(z: float) -> complex:
-    """``e^{jz}`` for ``|z| <= 0.05`` [rad]: the Taylor series of cos through ``z⁸/8!`` and of sin
-    through ``z⁷/7!`` (the first terms left out, ``z¹⁰/10!`` and ``z⁹/9!``, are below 3e-20 and
-    6e-18: within rounding; a cosine stopped at ``z⁶/6!``, as it was before, is off by up to
-    1e-15, 4 ulp, at 0.05 rad)."""
-    z2 = z * z
-    c = 1.0 - z2 * (0.5 - z2 * (INV_FACTORIALS[4] - z2 * (INV_FACTORIALS[6] - z2 * INV_FACTORIALS[8])))
-    sn = z * (1.0 - z2 * (INV_FACTORIALS[3] - z2 * (INV_FACTORIALS[5] - z2 * INV_FACTORIALS[7])))
-    return complex(c, sn)
 
 
 @numba.njit(cache=True, inline="always")
@@ -159,13 +148,14 @@ def _small_angle(z: complex) -> float:
 @numba.njit(cache=True, inline="always")
 def _rotation(q: int, prev: complex, t, omega1: float) -> complex:
     """``e^{jω₁t_q}`` from node ``q − 1``'s ``prev``: the exponential at the first node and after a
-    step beyond 0.05 rad, a 7th-order Taylor step otherwise (rounding ~1e-16 per step)."""
+    step beyond 0.05 rad, a series step otherwise (:func:`~dtclab.model.propagation.unit_rotation`;
+    rounding ~1e-16 per step)."""
     if q == 0:
         return np.exp(1j * omega1 * t[0])
     dt = t[q] - t[q - 1]
     if abs(omega1 * dt) > _SMALL_ANGLE:
         return np.exp(1j * omega1 * t[q])
-    return prev * _rotation_step(omega1 * dt)
+    return prev * unit_rotation(omega1 * dt)
 
 
 @numba.njit(cache=True, inline="always")

@@ -100,21 +100,32 @@ def _series_transition(m, md, dt: float, z: complex, emu: complex):
 
 #: ``|Re w|``, ``|Im w|`` up to which :func:`small_exp` takes ``e^w`` by its series.
 SMALL_EXP_LIMIT = 0.01
+#: ``|y|`` [rad] up to which :func:`unit_rotation` is ``e^{jy}`` to rounding.
+SMALL_ROTATION = 0.05
+
+
+@numba.njit(cache=True, inline="always")
+def unit_rotation(y: float) -> complex:
+    """``e^{jy}`` for ``|y| <= 0.05`` [rad]: the Taylor series of cos through ``y⁸/8!`` and of sin
+    through ``y⁷/7!`` (the first terms left out, ``y¹⁰/10!`` and ``y⁹/9!``, are below 3e-20 and
+    6e-18: within rounding; a cosine stopped at ``y⁶/6!`` is off by up to 1e-15, 4 ulp, at
+    0.05 rad). The metrics' rotation steps and :func:`small_exp` use it."""
+    f = INV_FACTORIALS
+    y2 = y * y
+    c = 1.0 - y2 * (0.5 - y2 * (f[4] - y2 * (f[6] - y2 * f[8])))
+    sn = y * (1.0 - y2 * (f[3] - y2 * (f[5] - y2 * f[7])))
+    return complex(c, sn)
 
 
 @numba.njit(cache=True, inline="always")
 def small_exp(w: complex) -> complex:
-    """``e^w`` for ``|Re w|, |Im w| <= 0.01``: ``e^x`` through ``x⁷/7!``, ``cos y`` through
-    ``y⁶/6!`` and ``sin y`` through ``y⁷/7!`` (the first terms left out are below 3e-21: within
-    half an ulp of ``cmath.exp``, at a fraction of its three libm calls)."""
+    """``e^w`` for ``|Re w|, |Im w| <= 0.01``: ``e^x`` through ``x⁷/7!`` (the first term left out
+    is below 3e-21) times :func:`unit_rotation` of ``y`` — within half an ulp of ``cmath.exp``, at
+    a fraction of its three libm calls."""
     x = w.real
-    y = w.imag
     f = INV_FACTORIALS
     ex = 1.0 + x * (1.0 + x * (f[2] + x * (f[3] + x * (f[4] + x * (f[5] + x * (f[6] + x * f[7]))))))
-    y2 = y * y
-    c = 1.0 - y2 * (f[2] - y2 * (f[4] - y2 * f[6]))
-    sn = y * (1.0 - y2 * (f[3] - y2 * (f[5] - y2 * f[7])))
-    return complex(ex * c, ex * sn)
+    return ex * unit_rotation(w.imag)
 
 
 @numba.njit(cache=True, inline="always")
