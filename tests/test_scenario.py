@@ -188,3 +188,17 @@ def test_derived_values_follow_a_section_that_took_a_freed_sections_place():
         assert d.plant_machine().Rs == 0.7
         del d
     assert sc.plant_machine().Rs == dtclab.machine_preset("kaboli2008").Rs
+
+
+def test_the_field_weakening_law_follows_a_replaced_control_or_operation_section():
+    """The law is kept per scenario while its control and operation sections and its controller
+    model are the ones in place; copies share that memo, so each must get its own law back."""
+    from dtclab.control.fieldweakening import field_weakening
+
+    sc = load_scenario(None, {"machine.preset": "pmsm-2.2kW", "operation.torque_ref": 7.0}).resolved()
+    given = sc.model_copy(update={"control": sc.control.model_copy(update={"flux_ref": 0.6})})
+    heavier = sc.model_copy(update={"operation": sc.operation.model_copy(update={"torque_ref": 14.0})})
+    for _ in range(2):  # alternately: each copy finds the other's law in the shared memo
+        assert field_weakening(sc).mtpa == 1 and field_weakening(sc).flux_nom == sc.flux_ref
+        assert field_weakening(given).mtpa == 0 and field_weakening(given).enabled == 0
+        assert field_weakening(heavier).flux_nom == heavier.flux_ref > sc.flux_ref

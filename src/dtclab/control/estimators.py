@@ -220,8 +220,21 @@ def estimate_flux(cp, cs, smp, vdc: float, plan_prev, plan_cur) -> complex:
     (:func:`~dtclab.control.compensation.expected_error`).
     """
     t1 = smp.t[0]
-    if cp.estimator >= CURRENT_MODEL:  # a PMSM's current model or blend (a call)
-        return _pmsm_estimate(cp, cs, smp, vdc, plan_prev, plan_cur)
+    if cp.estimator >= CURRENT_MODEL:  # a PMSM's current model or blend (a call, with what it reads)
+        return _pmsm_estimate(
+            cp.model,
+            cp.estimator,
+            cp.deadtime_compensation,
+            cp.current_shape,
+            cp.blend_gain,
+            cp.ts,
+            cp.inverter,
+            cs,
+            smp,
+            vdc,
+            plan_prev,
+            plan_cur,
+        )
     vs = plan_volt_seconds(plan_prev, vdc, t1, cp.ts) + plan_volt_seconds(plan_cur, vdc, 0.0, t1)
     shape = 0j
     if cp.current_shape == 1 and t1 == 0.0:
@@ -244,29 +257,42 @@ def _saliency(mh, smp) -> complex:
 
 
 @numba.njit(cache=True)
-def _pmsm_estimate(cp, cs, smp, vdc: float, plan_prev, plan_cur) -> complex:
-    """:func:`estimate_flux` with a PMSM's current model or blend (a call: not inlined into every
-    controller). The dead-time compensation's walk of the commands is kept with the current model
-    too (the predictions through the plan in flight read it). The blend (module docstring): the
-    voltage model's step, then a share ``cp.blend_gain`` of its distance to the current model; its
-    first sample starts on the current model."""
+def _pmsm_estimate(
+    mh,
+    estimator: int,
+    deadtime_compensation: int,
+    current_shape: int,
+    blend_gain: float,
+    ts: float,
+    inverter,
+    cs,
+    smp,
+    vdc: float,
+    plan_prev,
+    plan_cur,
+) -> complex:
+    """:func:`estimate_flux` with a PMSM's current model or blend: a call, not inlined into every
+    controller, that takes the fields of the controller's parameters it reads (the whole record
+    would be passed field by field). The dead-time compensation's walk of the commands is kept with
+    the current model too (the predictions through the plan in flight read it). The blend (module
+    docstring): the voltage model's step, then a share ``blend_gain`` of its distance to the current
+    model; its first sample starts on the current model."""
     i1 = smp.i_s[0]
     t1 = smp.t[0]
-    cm = current_model_flux(cp.model, i1, smp.rho[0])
+    cm = current_model_flux(mh, i1, smp.rho[0])
     vs = 0j
-    if cp.deadtime_compensation == 1 and cs.started == 1:
-        vs = expected_error(
-            cs, plan_prev, plan_cur, vdc, t1, cp.ts, cp.inverter.dead_time, cp.inverter.v_th, cs.i_prev, i1
-        )
-    if cp.estimator == CURRENT_MODEL or cs.started == 0:
+    if deadtime_compensation == 1 and cs.started == 1:
+        vs = expected_error(cs, plan_prev, plan_cur, vdc, t1, ts, inverter.dead_time, inverter.v_th, cs.i_prev, i1)
+    if estimator == CURRENT_MODEL or cs.started == 0:
         cs.psi_hat = cm
         cs.i_prev = i1
         cs.started = 1
         return cm
-    vs += plan_volt_seconds(plan_prev, vdc, t1, cp.ts) + plan_volt_seconds(plan_cur, vdc, 0.0, t1)
+    vs += plan_volt_seconds(plan_prev, vdc, t1, ts) + plan_volt_seconds(plan_cur, vdc, 0.0, t1)
     shape = 0j
-    if cp.current_shape == 1 and t1 == 0.0:
-        shape = plan_current_shape(plan_prev, vdc, cp.ts, cp.model.cs_s, _saliency(cp.model, smp))
-    psi = advance_flux_estimate(cs, 0, cp.model.Rs, cp.psi_hat0, i1, smp.psi_true[0], vs, cp.ts, shape)
-    cs.psi_hat = psi + cp.blend_gain * (cm - psi)
+    if current_shape == 1 and t1 == 0.0:
+        shape = plan_current_shape(plan_prev, vdc, ts, mh.cs_s, _saliency(mh, smp))
+    # (started: the first sample took the current model, so no first estimate is read)
+    psi = advance_flux_estimate(cs, 0, mh.Rs, 0j, i1, smp.psi_true[0], vs, ts, shape)
+    cs.psi_hat = psi + blend_gain * (cm - psi)
     return cs.psi_hat

@@ -86,9 +86,15 @@ class FieldWeakening(NamedTuple):
 
 def field_weakening(scenario) -> FieldWeakening:
     """The law of a resolved scenario (``control.field_weakening``, ``control.field_weakening_margin``;
-    a PMSM's MTPA law where ``control.flux_ref`` is not given, :attr:`Scenario.mtpa`)."""
-    c = scenario.control
+    a PMSM's MTPA law where ``control.flux_ref`` is not given, :attr:`Scenario.mtpa`), built once per
+    control and operation sections and controller model."""
     machine = scenario.controller_machine()
+    sources = (scenario.control, scenario.operation, machine)
+    return scenario.memo("field_weakening", sources, lambda: _law(scenario, machine))
+
+
+def _law(scenario, machine) -> FieldWeakening:
+    c = scenario.control
     pmsm = {} if machine.kind != "pmsm" else _pmsm_fields(machine)
     if not c.field_weakening and not scenario.mtpa:
         return NO_FIELD_WEAKENING if not pmsm else NO_FIELD_WEAKENING._replace(pmsm=1, **pmsm)

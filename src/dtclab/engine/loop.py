@@ -477,6 +477,7 @@ def _periods(step, k_start: int, k_end: int, plant, drive, cp, cstate, buf, chec
     speed_values = drive.speed_values
     sst = drive.speed_state[0]
     outer = sp.enabled != 0 or fw.enabled != 0
+    mtpa_only = sp.enabled == 0 and fw.pmsm != 0 and fw.enabled != 0 and fw.mtpa != 0
     load_times = drive.load_times
     load_settings = drive.load_settings
     vdc = plant.vdc
@@ -509,7 +510,11 @@ def _periods(step, k_start: int, k_end: int, plant, drive, cp, cstate, buf, chec
                     for j in range(smp.n):
                         take_sample(m, plant.sens, p, smp, j)
                 if outer:
-                    t_ref = _references(k, t_ref, sp, sst, speed_periods, speed_values, fw, smp, vdc)
+                    if mtpa_only and t_ref == sst.mtpa_torque and sst.mtpa_flux != 0.0:
+                        # a PMSM's MTPA flux for the T* it was solved for: the call's result, not its arguments
+                        smp.flux_ref = limited_flux(fw, vdc, smp.omega_m, sst.mtpa_flux)
+                    else:
+                        t_ref = _references(k, t_ref, sp, sst, speed_periods, speed_values, fw, smp, vdc)
                 step(cp, cs, k, t_ref, smp, vdc, smp.omega_m, prev, plans[k], plans[k + delay], log[k])
                 if check_width > 0:
                     fault = _plan_fault(plans[k + delay], ts, check_width)

@@ -114,6 +114,16 @@ def _slot(phis, c: int, k: int):
     return (phis[c, k, 0], phis[c, k, 1], phis[c, k, 2], phis[c, k, 3], phis[c, k, 4], phis[c, k, 5], phis[c, k, 6])
 
 
+@numba.njit(cache=True, inline="always")
+def _salient_step(psi_s: complex, psi_r: complex, u: complex, phi, g: complex):
+    """:func:`~dtclab.model.propagation.step` of a PMSM (equilibrium gains ``(g, 0)``) with its
+    saliency term in line: the nodes step with it three times per sub-interval, where the loop's
+    step keeps it a call."""
+    es = psi_s - g * u
+    salient = psi_r * psi_r * (phi[4] * es.conjugate() + phi[5] * u.conjugate()) + phi[6] * u
+    return (g * u + phi[0] * es + phi[1] * psi_r) + salient, phi[3] * psi_r
+
+
 @numba.njit(cache=True)
 def gauss_nodes(m, seg, t_a: float, t_b: float, gx, gw):
     """Quadrature nodes on ``[t_a, t_b]``: ``Σ w f(t)`` ≈ ``∫ f dt`` for smooth f of the state.
@@ -216,13 +226,13 @@ def gauss_nodes(m, seg, t_a: float, t_b: float, gx, gw):
             x_s = eq_s
             x_r = eq_r
             if salient:  # the full step from the segment's start, then from node to node
-                x_s, x_r = step(r.psi_s, r.psi_r, u, _slot(phis, c, 0), gain)
+                x_s, x_r = _salient_step(r.psi_s, r.psi_r, u, _slot(phis, c, 0), gain[0])
             d_s = phis[c, 0, 0] * es + phis[c, 0, 1] * er  # the deviation from x_eq at the first node
             d_r = phis[c, 0, 2] * es + phis[c, 0, 3] * er
             for j in range(nq):
                 if salient:
                     if j > 0:
-                        x_s, x_r = step(x_s, x_r, u, _slot(phis, c, 1), gain)
+                        x_s, x_r = _salient_step(x_s, x_r, u, _slot(phis, c, 1), gain[0])
                 else:
                     if j > 0:
                         d_s, d_r = (

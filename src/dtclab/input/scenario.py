@@ -375,16 +375,23 @@ class Scenario(BaseModel):
         :class:`~dtclab.model.pmsm.PMSMParams`)."""
         return self._once("nominal", lambda: _nominal_machine(self.machine))
 
+    def memo(self, key: str, sources: tuple, make):
+        """``make()``, computed once while the objects in ``sources`` (the sections and derived
+        values it reads) are the very ones it was computed from: a copy that replaces one of them
+        computes again."""
+        derived = self._derived
+        entry = derived.get(key)
+        if entry is None or len(entry[0]) != len(sources) or any(a is not b for a, b in zip(entry[0], sources)):
+            entry = (sources, make())
+            derived[key] = entry
+        return entry[1]
+
     @property
     def device(self) -> "Device | None":
         """The datasheet device of ``inverter.device`` (None without one), resolved once per
         inverter section."""
-        derived = self._derived
-        entry = derived.get("device")
-        if entry is None or entry[0] is not self.inverter:
-            entry = (self.inverter, self.inverter.resolved_device())
-            derived["device"] = entry
-        return entry[1]
+        inverter = self.inverter
+        return self.memo("device", (inverter,), inverter.resolved_device)
 
     @property
     def series_resistance(self) -> float:
