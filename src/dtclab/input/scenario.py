@@ -18,7 +18,7 @@ import typing
 from dataclasses import replace
 from importlib import resources
 from pathlib import Path
-from typing import Any, Literal, Optional, Union
+from typing import Any, Callable, Literal, Optional, TypeVar, Union
 
 import numpy as np
 import tomli_w
@@ -35,6 +35,8 @@ from ..model.pmsm import PMSM_SCALABLE, PMSMParams, is_pmsm_preset, pmsm_preset_
 from ..model.speed_defaults import default_speed_pi
 from ..model.steady import steady_state
 from .timeline import first_period
+
+_T = TypeVar("_T")
 
 _CONFIG = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False, validate_default=True, frozen=True)
 
@@ -375,10 +377,11 @@ class Scenario(BaseModel):
         :class:`~dtclab.model.pmsm.PMSMParams`)."""
         return self._once("nominal", lambda: _nominal_machine(self.machine))
 
-    def memo(self, key: str, sources: tuple, make):
+    def memo(self, key: str, sources: tuple, make: Callable[[], _T]) -> _T:
         """``make()``, computed once while the objects in ``sources`` (the sections and derived
         values it reads) are the very ones it was computed from: a copy that replaces one of them
-        computes again."""
+        computes again. The entry holds those objects, so none of them is freed and its address
+        taken by a new one while the entry stands."""
         derived = self._derived
         entry = derived.get(key)
         if entry is None or len(entry[0]) != len(sources) or any(a is not b for a, b in zip(entry[0], sources)):
