@@ -173,11 +173,27 @@ def _print_validity(metrics: dict) -> None:
 def _summary_line(m: dict) -> str:
     if m["torque_mean"] is None:  # an over-current trip before the metrics window (see the warning)
         return "no metrics: the run ended before operation.settle"
+    speed = "" if m.get("speed_rms_error") is None else f"  |  speed rms error {m['speed_rms_error']:.3g} rpm"
     if m["ripple_factor"] is None:
-        return f"ripple factor – (|mean torque| below the δ floor)  |  mean torque {m['torque_mean']:.3f} N·m"
+        return f"ripple factor – (|mean torque| below the δ floor)  |  mean torque {m['torque_mean']:.3f} N·m{speed}"
     return (
         f"ripple factor {m['ripple_factor'] * 100:.1f} %  |  mean torque {m['torque_mean']:.3f} N·m  |  "
-        f"rms torque error {m['torque_rms_error']:.4f} N·m  |  switching {m['switching_frequency_hz']:.0f} Hz"
+        f"rms torque error {m['torque_rms_error']:.4f} N·m  |  switching {m['switching_frequency_hz']:.0f} Hz{speed}"
+    )
+
+
+def _window_note(result) -> Optional[str]:
+    """What the summary's numbers span where the metrics window holds a scheduled change."""
+    from ..engine.events import window_events
+
+    inside = window_events(result)
+    if not inside:
+        return None
+    op = result.scenario.operation
+    changes = ", ".join(f"{e.label} at {e.time:g} s" for e in inside)
+    return (
+        f"note: the metrics window {op.settle:g}–{op.duration:g} s contains {changes}: its torque and flux "
+        "metrics span more than one operating point (operation.settle moves the window's start)"
     )
 
 
@@ -233,6 +249,9 @@ def run(
         _out.print(f"wrote {out}/ ({', '.join(run_files(fmt))})", soft_wrap=True)
         _print_validity(result.metrics)
         _out.print(_summary_line(result.metrics), highlight=False, soft_wrap=True)
+        note = _window_note(result)
+        if note is not None:
+            _out.print(note, highlight=False, soft_wrap=True)
 
 
 @app.command()

@@ -39,6 +39,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
+from ..engine.events import Event, run_events, window_events  # noqa: E402
 from ..engine.result import Result  # noqa: E402
 from ..model.phases import leg_states, line_voltages, phase_values  # noqa: E402
 from ..model.propagation import stator_current, torque  # noqa: E402
@@ -65,22 +66,6 @@ KIND_NAMES = {
     "mptc": "FS-MPTC",
 }
 _RPM = 30.0 / math.pi  # rad/s → rpm
-
-
-@dataclass(frozen=True)
-class Event:
-    """A scheduled change marked on the whole-run panels.
-
-    Attributes
-    ----------
-    time : float
-        When it happens [s].
-    label : str
-        What happens, e.g. ``"load 20 N·m"``.
-    """
-
-    time: float
-    label: str
 
 
 @dataclass(frozen=True)
@@ -116,24 +101,6 @@ def speed_reference_rpm(sc) -> tuple[list[float], list[float]]:
     op = sc.operation
     first = op.speed_ref_rpm if op.speed_ref_rpm is not None else op.speed_rpm
     return [0.0] + [float(s[0]) for s in op.speed_ref_steps], [first] + [float(s[1]) for s in op.speed_ref_steps]
-
-
-def run_events(result: Result) -> list[Event]:
-    """The scheduled changes of the run (the end of pre-magnetisation, torque and speed-reference
-    steps, load steps) and its trip, in time order, within the recorded run."""
-    sc = result.scenario
-    op = sc.operation
-    events = []
-    if op.magnetize > 0.0:
-        events.append(Event(op.magnetize, "end of pre-magnetisation"))
-    if sc.control.speed_control == "none":
-        events += [Event(float(t), f"T* {v:g} N·m") for t, v in op.torque_steps]
-    events += [Event(float(t), f"speed ref. {v:g} rpm") for t, v in op.speed_ref_steps]
-    events += [Event(float(t), f"load {v:g} N·m") for t, v in op.load_steps]
-    events = [e for e in events if e.time <= result.end_time]
-    if result.trip is not None:
-        events.append(Event(result.trip.time, f"over-current trip (phase {result.trip.phase})"))
-    return sorted(events, key=lambda e: e.time)
 
 
 def run_title(result: Result, controller: Optional[str] = None) -> str:
@@ -187,7 +154,7 @@ def _window_label(result: Result, events: list[Event]) -> str:
     d = result.metrics.get("ripple_factor")
     if d is not None:
         text += f": δ = {100 * d:.1f} %"
-    inside = [e for e in events if a < e.time < b and not e.label.startswith("end of")]
+    inside = window_events(result, events)
     if inside:
         text += "; contains " + ", ".join(f"{e.label} at {e.time:g} s" for e in inside)
     return text
