@@ -2,7 +2,7 @@
 
 In each panel (log–log; the x axis linear for a junction temperature,
 :data:`~dtclab.runs.tradeoff.LINEAR_BASES`) every valid run of a controller is a small faint dot and its Pareto front a
-line through ringed dots (the front's runs); every invalid run (:mod:`dtclab.engine.validity`) is a
+line through ringed markers (the front's runs; one marker shape per controller, :data:`MARKERS`); every invalid run (:mod:`dtclab.engine.validity`) is a
 grey cross, on no line; the requested switching-frequency range is shaded
 and the table's values are dotted vertical lines. The x range is the requested range widened by
 :data:`MARGIN` on each side (for a loss basis: the span of the fronts' runs inside the requested
@@ -41,6 +41,9 @@ LOSS_MARGIN = 1.1
 TEMPERATURE_PAD = 0.08
 #: Panels per row.
 COLUMNS = 3
+#: One marker per controller as well as its colour: fronts that coincide (DTC-SVM and deadbeat
+#: often do) stay told apart, as they do in grey print and for colour-blind readers.
+MARKERS = ("o", "s", "^", "D", "v", "P", "X", "h")
 
 
 def _x_range(comp: Comparison, basis: str) -> tuple[float, float]:
@@ -109,6 +112,7 @@ def tradeoff_figure(comp: Comparison, basis: str, metric: str) -> Figure:
         ys = []
         for k, name in enumerate(names):
             colour = cmap(k % cmap.N)
+            marker = MARKERS[k % len(MARKERS)]
             ci = curves[(name, j)]
             mine = [r for r in comp.rows if r["curve"] == ci and _drawable(basis, r[basis], r[metric])]
             runs = [(r[basis], r[metric]) for r in mine if r.get("valid", True)]
@@ -121,7 +125,9 @@ def tradeoff_figure(comp: Comparison, basis: str, metric: str) -> Figure:
             if invalid:
                 ax.scatter(*zip(*invalid), s=12, marker="x", color="0.6", linewidths=0.7, gid=f"invalid:{name}")
             if front:
-                ax.plot(*zip(*front), "-o", color=colour, lw=1.3, ms=4, mec="k", mew=0.5, gid=f"front:{name}")
+                ax.plot(
+                    *zip(*front), "-", marker=marker, color=colour, lw=1.3, ms=4, mec="k", mew=0.5, gid=f"front:{name}"
+                )
             ys += [y for x, y in runs if x0 <= x <= x1]
         if basis == "switching_frequency_hz":
             ax.axvspan(*comp.meta["f_range"], color="0.93", zorder=0, lw=0)
@@ -145,7 +151,7 @@ def tradeoff_figure(comp: Comparison, basis: str, metric: str) -> Figure:
     for j in range(len(ops), nrows * cols):
         axes[j // cols][j % cols].set_visible(False)
     handles = [
-        Line2D([], [], color=cmap(k % cmap.N), marker="o", ms=4, mec="k", mew=0.5, label=name)
+        Line2D([], [], color=cmap(k % cmap.N), marker=MARKERS[k % len(MARKERS)], ms=5, mec="k", mew=0.5, label=name)
         for k, name in enumerate(names)
     ]
     fig.legend(
