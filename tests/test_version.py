@@ -21,3 +21,10 @@ def test_the_citation_and_the_changelog_name_the_same_version():
     assert re.search(r"^version: (\S+)$", cff, flags=re.M).group(1) == dtclab.__version__
     changelog = (ROOT / "CHANGELOG.md").read_text(encoding="utf-8")
     assert re.search(r"^## \[([^\]]+)\]", changelog, flags=re.M).group(1) == dtclab.__version__
+
+
+def test_the_command_line_prints_the_installed_version():
+    from _cli import invoke
+
+    code, out, _ = invoke("--version")
+    assert code == 0 and out.strip() == f"dtclab {importlib.metadata.version('dtclab')}"

@@ -1,4 +1,4 @@
-"""dtclab: simulate, compare and tune direct torque control of induction-motor drives."""
+"""dtclab: simulate, compare and tune direct torque control of electric drives (induction machines and PMSMs)."""
 
 from .common.kernelcache import use_source_keyed_cache
 

@@ -36,7 +36,7 @@ from ..input.scenario import load_scenario, parse_override
 app = typer.Typer(
     add_completion=False,
     no_args_is_help=True,
-    help="Simulate, compare and tune direct torque control of induction-motor drives.",
+    help="Simulate, compare and tune direct torque control of electric drives (induction machines and PMSMs).",
 )
 _err = Console(stderr=True, markup=False)  # no markup: paths and keys may hold brackets
 _out = Console(markup=False)
@@ -46,9 +46,22 @@ _out = Console(markup=False)
 EXIT_RUN_ERROR, EXIT_INPUT_ERROR = 1, 2
 
 
+def _print_version(value: bool) -> None:
+    if value:
+        from .. import __version__
+
+        _out.print(f"dtclab {__version__}", highlight=False)
+        raise typer.Exit()
+
+
 @app.callback()
-def _root() -> None:
-    """Simulate, compare and tune direct torque control of induction-motor drives."""
+def _root(
+    version: Annotated[
+        bool,
+        typer.Option("--version", callback=_print_version, is_eager=True, help="Print dtclab's version and exit."),
+    ] = False,
+) -> None:
+    """Simulate, compare and tune direct torque control of electric drives (induction machines and PMSMs)."""
 
 
 class RateColumn(ProgressColumn):
