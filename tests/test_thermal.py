@@ -79,12 +79,13 @@ def test_step_response_is_the_foster_closed_form():
     # measured 4e-11 K at most (the last edge: the window end as a sum of 3000 lengths, ~1 ulp of 3 s
     # apart from their running sum), 4e-12 K elsewhere
     np.testing.assert_allclose(res.edges[:, 0], expected, rtol=0, atol=2e-10)
-    # the mean: the closed-form integral of the step response
+    # the mean: the closed-form integral of the step response (rounding: measured 2.6e-16)
     integral = sum(r * (t_end - tau * (1 - math.exp(-t_end / tau))) for r, tau in ZTH)
-    assert res.mean[0] == pytest.approx(40.0 + 100.0 * integral / t_end, rel=1e-13)
+    assert res.mean[0] == pytest.approx(40.0 + 100.0 * integral / t_end, rel=3e-15, abs=0)
     assert res.peak[0] == pytest.approx(expected.max(), abs=2e-10)
-    # nothing else heats
-    assert np.all(res.edges[:, 1:] == 40.0) and res.energy[0, CONDUCTION] == pytest.approx(100.0 * t_end, rel=1e-12)
+    # nothing else heats; the energy is the power times the window (rounding: measured 7.7e-16)
+    assert np.all(res.edges[:, 1:] == 40.0)
+    assert res.energy[0, CONDUCTION] == pytest.approx(100.0 * t_end, rel=1e-14, abs=0)
 
 
 def test_an_energy_impulse_raises_each_term_by_e_r_over_tau_and_decays():
@@ -97,8 +98,11 @@ def test_an_energy_impulse_raises_each_term_by_e_r_over_tau_and_decays():
     rise = sum(e * r / tau * np.exp(-np.maximum(t, 0) / tau) for r, tau in ZTH)
     expected = 25.0 + np.where(t > -1e-12, rise, 0.0)
     expected[100] = 25.0  # the edge before the segment whose start takes the impulse
-    np.testing.assert_allclose(res.edges[:, 0], expected, rtol=0, atol=5e-14)  # measured 3.6e-15 K
-    assert res.energy[0, SWITCHING] == e and res.peak[0] == pytest.approx(25.0 + e * sum(r / tau for r, tau in ZTH))
+    # rounding: measured 3.6e-15 K (1 ulp at 25 K), the bound 14 ulp
+    np.testing.assert_allclose(res.edges[:, 0], expected, rtol=0, atol=5e-14)
+    assert res.energy[0, SWITCHING] == e
+    # the peak is the edge right after the impulse (rounding: measured 0, the bound ~50 ulp)
+    assert res.peak[0] == pytest.approx(25.0 + e * sum(r / tau for r, tau in ZTH), rel=1e-14, abs=0)
 
 
 def _svm_window(torque=25.0, speed=1000.0):
@@ -129,14 +133,11 @@ def test_a_periodic_loss_gives_the_mean_t_hs_plus_r_times_p(name, coupled):
             r = dev.r_th("t")
         else:
             p, r = power[d], dev.r_th("t" if d % 2 == 0 else "d")
-        # measured within 1e-12 K (the window's rounding)
-        assert res.mean[d] == pytest.approx(60.0 + r * p, abs=2e-11)
+        # measured within 3.3e-13 K (the window's rounding)
+        assert res.mean[d] == pytest.approx(60.0 + r * p, abs=1.5e-12)
     assert res.peak.max() > res.mean.max() > 61.0
-    # the start is periodic: the coupled pass brings every term back to it (measured within 4e-14 K)
-    assert res.residual < 1e-11
-    args = (seg, t_a, t_b, ints, dev.coefficients(), dev.foster(), ts, 60.0)
-    _, _, _, theta_end, _, _ = thermal_pass(*args, res.theta0, 0, 0.0)
-    assert np.max(np.abs(theta_end - res.theta0)) < 1e-11
+    # the start is periodic: the coupled pass brings every term back to it (measured within 9.6e-14 K)
+    assert res.residual < 4e-13
 
 
 def test_the_electro_thermal_iteration_converges_to_the_exact_periodic_start():
@@ -159,8 +160,8 @@ def test_the_electro_thermal_iteration_converges_to_the_exact_periodic_start():
         if steps[-1] < 1e-12:
             break
     rates = [b / a for a, b in zip(steps[1:], steps[2:])]
-    assert steps[-1] < 1e-12 and max(rates) < 0.05  # measured: each step ~1/100 of the one before
-    np.testing.assert_allclose(theta, exact.theta0, rtol=0, atol=1e-10)
+    assert steps[-1] < 1e-12 and max(rates) < 0.05  # measured: each step at most 0.026 of the one before
+    np.testing.assert_allclose(theta, exact.theta0, rtol=0, atol=2e-12)  # measured 4.8e-13 K
     # the losses follow the temperature: the IGBT's rise with T_j (r_t, E_on, E_off, E_rr rise)
     flat = junction_temperatures(seg, t_a, t_b, ints, replace(dev, t_hot=None, hot={}), ts, 80.0)
     assert exact.energy[0::2].sum() > flat.energy[0::2].sum() * 1.05
@@ -200,7 +201,7 @@ def test_the_swing_of_a_sinusoidal_loss_is_the_foster_frequency_response():
     expected = 2 * r * p0 / math.sqrt(1 + (2 * math.pi / period * tau) ** 2)
     # measured 3e-7 relative (the hold of the sine per segment and the edges' sampling of the peak)
     assert res.swing[0] == pytest.approx(expected, rel=3e-6)
-    assert res.mean[0] == pytest.approx(30.0 + r * p0, rel=1e-12)
+    assert res.mean[0] == pytest.approx(30.0 + r * p0, rel=5e-14, abs=0)  # measured 1.3e-14
     assert np.all(res.swing[1:] == 0.0)  # the others stay at the heatsink's temperature
     # no electrical period, or none whole in the window: no swing
     assert np.all(
@@ -230,4 +231,5 @@ def test_the_swing_is_the_largest_range_of_any_whole_electrical_period(start, gr
     ranges = [np.ptp(res.edges[k * n : (k + 1) * n + 1, 0]) for k in range(periods)]
     expected_at = 0 if start == "cold" else periods - 1
     assert int(np.argmax(ranges)) == expected_at and ranges[expected_at] > 1.1 * sorted(ranges)[-2]
-    assert res.swing[0] == pytest.approx(max(ranges), rel=1e-12)
+    # rounding: measured 0 (max − min of the same edges), the bound ~10 ulp
+    assert res.swing[0] == pytest.approx(max(ranges), rel=2e-15, abs=0)
