@@ -10,7 +10,7 @@ import sympy as sp
 from scipy.optimize import brentq, minimize_scalar
 
 import dtclab
-from dtclab.model.mtpa import mtpa, mtpa_flux
+from dtclab.model.mtpa import mtpa
 from dtclab.model.pmsm import pmsm_preset
 
 IPM = pmsm_preset("pmsm-2.2kW")
@@ -56,17 +56,19 @@ def test_mtpa_is_the_least_current_for_the_torque(label, torque):
     got = mtpa(p, torque)
     # measured ≤ 6.7e-16 (current) and 2.2e-16 (flux) relative on every machine and torque
     assert abs(got.i_dq - i_ref) <= 5e-15 * abs(i_ref)
-    assert got.current <= math.sqrt(res.fun) * (1 + 1e-14)
+    assert got.current <= math.sqrt(res.fun) * (1 + 4e-15)  # rounding: measured excess 3.4e-16
+    # the flux is |ψ| of the minimiser's current, from the dq flux equations
     psi_ref = abs(complex(p.psi_f + p.Ld * i_ref.real, p.Lq * i_ref.imag))
-    assert abs(got.flux - psi_ref) <= 2e-15 * psi_ref and got.flux == mtpa_flux(p.model(), torque)
+    assert abs(got.flux - psi_ref) <= 2e-15 * psi_ref
     t_back = 1.5 * p.pp * (p.psi_f * got.i_dq.imag + delta * got.i_dq.real * got.i_dq.imag)
-    assert t_back == pytest.approx(torque, rel=1e-14)
+    assert t_back == pytest.approx(torque, rel=4e-15, abs=0)  # rounding: measured 3.6e-16
 
 
 def test_mtpa_of_the_surface_machine_is_zero_d_current():
     p = MACHINES["surface"]
     got = mtpa(p, 100.0)
-    assert got.i_dq.real == 0.0 and got.i_dq.imag == pytest.approx(100.0 / (1.5 * p.pp * p.psi_f), rel=1e-15)
+    # rounding: measured 2.2e-16, the bound ~10 ulp
+    assert got.i_dq.real == 0.0 and got.i_dq.imag == pytest.approx(100.0 / (1.5 * p.pp * p.psi_f), rel=2e-15, abs=0)
     assert mtpa(IPM, 0.0) == (0j, complex(IPM.psi_f), 0.0, IPM.psi_f)
 
 

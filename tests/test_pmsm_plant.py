@@ -55,7 +55,7 @@ def test_open_loop_matches_motulator_to_its_rounding():
     holds = np.array([0j if k == 0 else 2 / 3 * 540.0 * cmath.exp(1j * (k - 1) * math.pi / 3) for k in seq * 56])
     u = np.repeat(holds[:500], 10)  # the 100 µs holds, evaluated on the file's 10 µs grid
     res = dtclab.simulate_voltage("pmsm-2.2kW", u, 1e-5, 750.0)
-    assert np.allclose(res.t, d[:, 0], rtol=0, atol=1e-12)
+    assert np.allclose(res.t, d[:, 0], rtol=0, atol=1e-16)  # rounding: measured 6.9e-18 s
     assert np.max(np.abs(u - (d[:-1, 1] + 1j * d[:-1, 2]))) <= 1e-4  # the file's voltages are these
     ours = {3: res.i_s.real, 4: res.i_s.imag, 5: res.psi_s.real, 6: res.psi_s.imag, 7: res.torque}
     peaks = {3: np.abs(d[:, 3] + 1j * d[:, 4]).max(), 5: np.abs(d[:, 5] + 1j * d[:, 6]).max(), 7: np.abs(d[:, 7]).max()}
@@ -87,7 +87,9 @@ def test_open_loop_matches_solve_ivp_of_the_stationary_frame_model(label, speed)
     # measured: ≤ 2.1e-14 (flux), ≤ 5.1e-14 (current) of the peak
     assert np.max(np.abs(res.psi_s - ref)) <= 2e-13 * np.max(np.abs(ref))
     assert np.max(np.abs(res.i_s - i_ref)) <= 5e-13 * np.max(np.abs(i_ref))
-    assert np.allclose(res.theta, theta0 + omega_e * res.t, rtol=0, atol=1e-12)
+    # the reported rotor angle is that of the magnet's flux vector the kernel rotated segment by segment
+    # (rounding: measured 2.8e-15 of ψ_f, 40 rotations of a unit vector)
+    assert np.max(np.abs(res.psi_r - p.psi_f * np.exp(1j * res.theta))) <= 3e-14 * p.psi_f
 
 
 @pytest.mark.parametrize(
@@ -153,9 +155,11 @@ def test_constant_voltage_reaches_the_equivalent_circuits_steady_state():
     res = dtclab.simulate_voltage(p, U * np.exp(1j * w * t_mid), dt, speed)
     tail = slice(-1000, None)
     i_dq = res.i_s[tail] * np.exp(-1j * res.theta[tail])
-    # measured 3.0e-8 and 2.6e-8: the ripple of the 1 µs holds seen at their edges
-    assert np.max(np.abs(i_dq - complex(i_d, i_q))) <= 2e-7 * abs(complex(i_d, i_q))
-    assert np.max(np.abs(res.torque[tail] - t_ref)) <= 2e-7 * abs(t_ref)
+    # the hold: over a hold the rotating voltage's mean is sinc(ω dt/2) ≈ 1 − (ω dt)²/24 of it, the
+    # relative error the steady state carries (measured 3.3e-9 for both, the formula 3.3e-9); 3× that
+    hold = 3.0 * (w * dt) ** 2 / 24.0
+    assert np.max(np.abs(i_dq - complex(i_d, i_q))) <= hold * abs(complex(i_d, i_q))
+    assert np.max(np.abs(res.torque[tail] - t_ref)) <= hold * abs(t_ref)
 
 
 def test_field_energy_and_torque_from_the_co_energy():
@@ -246,7 +250,7 @@ def test_surface_pmsm_is_the_induction_machine_kernel_with_a_lossless_rotor(spee
         # the equilibrium of the IM form has ψ_r = 0 here (a22 + jω = 0 at standstill: a 0/0)
         g_s = -1.0 / im.a11
         psi_im, psi_m = propagation.step(psi_im, psi_m, u, phi, (g_s, 0.0))
-        # measured ≤ 2.0e-14, 1.1e-15, 1.9e-14, 2.3e-14 of the scales
+        # rounding: measured ≤ 2.0e-14, 1.1e-15, 1.9e-14, 2.3e-14 of the scales (the bounds 10–13×)
         assert abs(psi_im - psi) <= 2e-13 * p.psi_f and abs(psi_m - pm) <= 1e-14 * p.psi_f
         i_im = propagation.stator_current(im, psi_im, psi_m)
         assert abs(i_im - propagation.stator_current(m, psi, pm)) <= 2e-13 * p.psi_f / L

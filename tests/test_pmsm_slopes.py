@@ -110,15 +110,15 @@ def test_surface_pm_slopes_are_the_induction_machine_slopes_with_a_lossless_roto
         u, omega = complex(*rng.uniform(-360, 360, 2)), rng.uniform(-600, 600)
         ours = pmsm_torque_slopes(m, omega, psi_s, SPM.psi_f * rho, u)
         theirs = torque_slopes(im, omega, psi_s, SPM.psi_f * rho, u)
-        scale = abs(ours[0]) + abs(ours[1])  # measured ≤ 3.4e-16 of it
-        assert abs(ours[0] - theirs[0]) <= 5e-15 * scale and abs(ours[1] - theirs[1]) <= 5e-15 * scale
+        scale = abs(ours[0]) + abs(ours[1])  # rounding: measured ≤ 3.4e-16 (s1), 1.9e-16 (s0) of it
+        assert abs(ours[0] - theirs[0]) <= 4e-15 * scale and abs(ours[1] - theirs[1]) <= 4e-15 * scale
 
 
 @pytest.mark.parametrize("machine", [IPM, SPM])
 def test_deadbeat_on_time_with_pmsm_slopes_cancels_the_error_to_second_order(machine):
     """Shyu's corrected eq. (19) with the PMSM's slopes: the exact end-of-period torque error of
     zero–active–zero (its centred placement, eq. 20) is below 1 % of the step at 100 µs and second
-    order in the period — halving ``Ts`` quarters it (measured ratios 3.52–3.97 from 25 µs down) —
+    order in the period — halving ``Ts`` quarters it (measured ratios 3.77–3.97 from 25 µs down) —
     so the constant-slope on-time carries over as for the induction machine."""
     m = machine.model()
     omega = machine.pp * rpm_to_rad_s(750.0)
@@ -131,7 +131,8 @@ def test_deadbeat_on_time_with_pmsm_slopes_cancels_the_error_to_second_order(mac
     for ts in (100e-6, 25e-6, 12.5e-6, 6.25e-6):
         target = t0 + s1 * 0.6 * ts + s0 * 0.4 * ts  # a step the on-time makes with 0.6 Ts of the vector
         t_on, sat = deadbeat_on_time(t0 - target, s1, s0, ts, True)
-        assert not sat and t_on == pytest.approx(0.6 * ts, rel=1e-12)
+        # rounding: measured 1.1e-14 (the step T* − T₀, 0.3–7 % of T₀, cancels its leading digits)
+        assert not sat and t_on == pytest.approx(0.6 * ts, rel=1e-13, abs=0)
         t1 = 0.5 * (ts - t_on)
         ps, pm = propagation.propagate(m, omega, psi_s, psi_m, 0j, t1)
         ps, pm = propagation.propagate(m, omega, ps, pm, u, t_on)

@@ -78,7 +78,7 @@ def test_near_base_speed_the_forward_flux_lowering_vector_no_longer_raises_the_t
 def test_the_zero_vector_turns_the_torque_down_at_the_rotors_speed():
     """With the zero vector the stator flux stands still while the magnet turns on: the load angle
     falls at ω_e and the torque at ``ω_e ∂T/∂δ`` (plus the resistive drop's share, here 8 %) — a rate
-    the speed sets: 6.8 kN·m/s at 750 rpm and 7 N·m, against the 15 kN·m/s of the reverse vector,
+    the speed sets: 6.8 kN·m/s at 750 rpm and 7 N·m, against the 22.4 kN·m/s of the reverse vector,
     and little at standstill (the resistive drop alone), where the reverse vectors lower it 32 times faster.
     (An induction machine's zero vector lowers the torque at a rate set by its rotor and leakage time
     constants, also at standstill: the table of Takahashi — Kaboli's A — relies on it.)"""
@@ -97,7 +97,8 @@ def test_the_zero_vector_turns_the_torque_down_at_the_rotors_speed():
         rates[rpm] = (zero, back)
     zero, back = rates[750.0]
     ideal = -IPM.pp * 750.0 * math.pi / 30.0 * angle_slope(M, psi, delta)
-    assert zero == pytest.approx(ideal, rel=0.1) and zero == pytest.approx(-6.8e3, rel=0.02)
+    # the resistive drop's 8 % against the ideal; the rate itself measured within 2.7e-4 of 6.8 kN·m/s
+    assert zero == pytest.approx(ideal, rel=0.1) and zero == pytest.approx(-6.8e3, rel=1e-3)
     assert back < 2.0 * zero  # the reverse vector lowers it more than twice as fast
     zero0, back0 = rates[0.0]
     assert abs(zero0) < abs(back0) / 20.0  # (measured 32×)
