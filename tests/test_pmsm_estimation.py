@@ -3,7 +3,6 @@ model and their blend — each against the true state of the recorded solution o
 
 from __future__ import annotations
 
-import cmath
 import math
 
 import numba
@@ -51,20 +50,26 @@ def test_the_encoder_counts_the_mechanical_angle(lines, pp, direction):
         rho = _read(sens, smp[0], psi_m, psi_f)
         theta_m = theta / pp
         expected = pp * (2 * math.pi / (4 * lines)) * np.floor(theta_m * 4 * lines / (2 * math.pi)) + offset
-        assert np.max(np.abs(rho - np.exp(1j * expected))) <= 1e-9
+        # rounding: measured 7.2e-15 — cos and sin of angles up to 94 rad, whose ulp is 1.4e-14
+        assert np.max(np.abs(rho - np.exp(1j * expected))) <= 1e-13
         lag = np.angle(np.exp(1j * (theta + offset)) * np.conj(rho))  # true − measured
         step = 2 * math.pi * pp / (4 * lines)
-        assert np.all(lag >= -1e-12) and np.all(lag < step + 1e-12)
-        assert smp[0]["theta"] == pytest.approx(theta[-1], abs=1e-9)  # the unwrapped angle
+        assert np.all(lag >= -1e-13) and np.all(lag < step + 1e-12)  # (measured lag ≥ −9.4e-18)
+        # the unwrapped angle (rounding: measured 0, the bound ~70 ulp at 94 rad)
+        assert smp[0]["theta"] == pytest.approx(theta[-1], abs=1e-12)
 
 
 def test_the_ideal_encoder_is_the_magnets_axis():
+    """The ideal encoder reads the unit vector at the magnet's angle (plus the offset): against
+    ``e^{j(θ + offset)}`` of the angles the magnet's flux vectors were made from."""
     smp = np.zeros(1, SAMPLES_DTYPE)
-    psi_m = 0.545 * np.exp(1j * np.array([0.0, 1.0, -3.0, 3.1]))
+    angles = np.array([0.0, 1.0, -3.0, 3.1])
+    psi_m = 0.545 * np.exp(1j * angles)
     rho = _read(IDEAL_SENSORS, smp[0], psi_m, 0.545)
-    assert np.max(np.abs(rho - psi_m / 0.545)) <= 1e-16
+    # rounding: measured 0 and 2.2e-16, the bounds ~10 ulp
+    assert np.max(np.abs(rho - np.exp(1j * angles))) <= 2e-15
     off = _read(IDEAL_SENSORS._replace(encoder_offset=-0.2), smp[0], psi_m, 0.545)
-    assert np.max(np.abs(off - psi_m / 0.545 * cmath.exp(-0.2j))) <= 1e-15
+    assert np.max(np.abs(off - np.exp(1j * (angles - 0.2)))) <= 2e-15
 
 
 def _sample_states(res):
@@ -77,20 +82,21 @@ def _sample_states(res):
 
 def test_the_current_model_is_exact_with_the_plants_parameters():
     """The default estimator of a PMSM, with the ideal encoder and the model equal to the plant: the
-    estimated flux and torque at every sample are the true ones (measured 1.6e-16 Wb, 2e-15 N·m)."""
+    estimated flux and torque at every sample are the true ones (measured 1.1e-15 Wb, 1.33e-14 N·m)."""
     sc = dtclab.load_scenario(None, BASE).resolved()
     assert sc.control.estimator == "current_model"
     res = dtclab.simulate(sc)
     ps, torque = _sample_states(res)
     assert np.max(np.abs(res.log["flux_est"] - np.abs(ps))) <= 1e-14
-    assert np.max(np.abs(res.log["torque_est"] - torque)) <= 1e-13 * res.plant.T_nom
+    # rounding: 1.33e-14 N·m is ~15 ulp of 7 N·m; the bound 2.1e-13 N·m
+    assert np.max(np.abs(res.log["torque_est"] - torque)) <= 1.5e-14 * res.plant.T_nom
 
 
 def test_the_current_model_under_an_inductance_mismatch():
     """With the controller's L_q 20 % high the current model's estimate is ``ψ_f + L_d i_d + 1.2 j L_q
     i_q`` at the true angle and current — the estimate's magnitude against that closed form from the
-    true state (measured 2.2e-16 Wb) — and the drive, which controls the estimate, holds its flux 5 %
-    below the reference it believes it holds."""
+    true state (measured 2.2e-15 Wb) — and the drive, which controls the estimate, holds its flux
+    1.8 % below the reference it believes it holds (0.5493 Wb against 0.5592 Wb)."""
     sc = dtclab.load_scenario(None, {**BASE, "control.model_scale.Lq": 1.2})
     res = dtclab.simulate(sc)
     p = res.plant
@@ -105,15 +111,16 @@ def test_the_current_model_under_an_inductance_mismatch():
 @pytest.mark.parametrize("estimator", ["voltage_model", "blend"])
 def test_the_voltage_model_and_the_blend_hold_the_torque(estimator):
     """The voltage model (Kaboli eqs. 2–3, from the true flux at the start) and the blend (crossover
-    f_nom/20 = 3.75 Hz) on the PMSM: the mean torque within 0.5 % of T* (the estimator's trapezoid
-    error; measured 0.02 % and 0.03 %), the estimate within 1 % of the true flux."""
+    f_nom/20 = 3.75 Hz) on the PMSM: the mean torque within 0.06 % of T* (the estimator's trapezoid
+    error; measured 0.014 % and 0.015 %), the estimate within 0.02 % of the true flux (measured
+    4.7e-5)."""
     sc = dtclab.load_scenario(None, {**BASE, "control.estimator": estimator}).resolved()
     if estimator == "blend":
         assert sc.control.estimator_crossover == pytest.approx(75.0 / 20.0)
     res = dtclab.simulate(sc)
-    assert res.metrics["torque_mean"] == pytest.approx(7.0, rel=5e-3)
+    assert res.metrics["torque_mean"] == pytest.approx(7.0, rel=6e-4)
     ps, _ = _sample_states(res)
-    assert np.max(np.abs(res.log["flux_est"] / np.abs(ps) - 1.0)) <= 1e-2
+    assert np.max(np.abs(res.log["flux_est"] / np.abs(ps) - 1.0)) <= 2e-4
 
 
 def test_the_blend_pulls_a_biased_voltage_model_towards_the_current_model():
@@ -142,10 +149,10 @@ def test_the_blend_pulls_a_biased_voltage_model_towards_the_current_model():
 
 def test_a_quantised_encoder_in_the_loop():
     """A 256-line encoder (1024 counts, 1.05° electrical on pp = 3) in the current model: the drive
-    still holds the torque within 1 %, and the estimated torque differs from the true one at the
+    still holds the torque within 0.06 % (measured 1.27e-4), and the estimated torque differs from the true one at the
     samples by what one count of angle can make (|Δψ| ≤ |ψ| · 2 sin(Δθ/2) at most)."""
     res = dtclab.simulate(dtclab.load_scenario(None, {**BASE, "sensing.encoder_lines": 256}))
-    assert res.metrics["torque_mean"] == pytest.approx(7.0, rel=1e-2)
+    assert res.metrics["torque_mean"] == pytest.approx(7.0, rel=6e-4)
     ps, _ = _sample_states(res)
     step = 2 * math.pi * 3 / 1024
     assert np.max(np.abs(res.log["flux_est"] - np.abs(ps))) <= np.max(np.abs(ps)) * 2 * math.sin(step / 2)
@@ -153,7 +160,8 @@ def test_a_quantised_encoder_in_the_loop():
 
 
 def test_standstill_torque_with_the_current_model():
-    """At standstill the current model needs no integration: 7 N·m held at 0 rpm (DTC-SVM)."""
+    """At standstill the current model needs no integration: 7 N·m held at 0 rpm (DTC-SVM), within
+    5e-6 (measured 9.2e-7)."""
     res = dtclab.simulate(dtclab.load_scenario(None, {**BASE, "operation.speed_rpm": 0.0}))
-    assert res.metrics["torque_mean"] == pytest.approx(7.0, rel=1e-3)
+    assert res.metrics["torque_mean"] == pytest.approx(7.0, rel=5e-6)
     assert res.metrics["valid"], res.metrics["invalid_reason"]
