@@ -42,6 +42,20 @@ KINDS = {
     "kang_sul": ({"control.kind": "kang_sul"}, 0.02, 1.3e-2),
     "shyu": ({"control.kind": "shyu"}, 0.02, 1e-3),
 }
+#: The mean flux's bound against the MTPA flux of 7 N·m, about 5× what was measured (svm 3.7e-5,
+#: deadbeat 7.6e-5, conventional 9.2e-5, predictive 9.6e-5, MPTC 6.1e-4); for the duty-ratio
+#: controllers, Shyu 5.9e-3 and Kang–Sul 9.7e-3, the 2 % stated is 3.4× and 2× that.
+FLUX_BOUNDS = {
+    "svm": 2e-4, "deadbeat": 4e-4, "conventional": 4e-4, "predictive": 4e-4, "mptc": 3e-3, "shyu": 0.02,
+    "kang_sul": 0.02,
+}  # fmt: skip
+#: The surface-PM variant's bound beside the 2 % (10 % hysteresis) stated, about 5× what was measured:
+#: svm 5.3e-5, deadbeat 5.3e-5, Shyu 4.8e-5, Kang–Sul 2.2e-3, MPTC 2.7e-3 (conventional 2.5e-2 and
+#: predictive 2.7e-2 within their 10 %).
+SURFACE_VARIANT_BOUNDS = {
+    "svm": 3e-4, "deadbeat": 3e-4, "shyu": 3e-4, "kang_sul": 1e-2, "mptc": 1e-2, "conventional": 0.10,
+    "predictive": 0.10,
+}  # fmt: skip
 
 
 @pytest.mark.parametrize("kind", sorted(KINDS))
@@ -56,9 +70,11 @@ def test_every_kind_holds_the_torque_at_750_rpm(kind):
     assert err <= issue_bound and err <= measured_bound, (kind, err)
     assert m["valid"], m["invalid_reason"]
     assert res.trip is None and m["warnings"] == []
-    # the flux follows the default reference, the MTPA flux of 7 N·m (0.5562 Wb), within the
-    # validity's 5 % (the hysteresis controllers' band is 0.01 Wb)
-    assert m["flux_mean"] == pytest.approx(0.55622, rel=0.02)
+    # the flux follows the default reference, the MTPA flux of 7 N·m (0.5562 Wb, from the independent
+    # minimisation), within 2 % (the validity asks 5 %; the hysteresis controllers' band is 0.01 Wb)
+    # and within its measured bound
+    flux_err = abs(m["flux_mean"] / _least_current(IPM, 7.0)[1] - 1.0)
+    assert flux_err <= 0.02 and flux_err <= FLUX_BOUNDS[kind], (kind, flux_err)
 
 
 def _least_current(machine, torque: float):
@@ -94,7 +110,7 @@ def test_mtpa_flux_reference_gives_the_least_current_at_1_43_times_rated_torque(
     assert i_d_zero / least - 1.0 > 0.02  # what the test must resolve
     assert abs(current / least - 1.0) <= 0.015 and abs(current / least - 1.0) <= 1.5e-4
     assert abs(m["flux_mean"] / flux - 1.0) <= 0.01 and abs(m["flux_mean"] / flux - 1.0) <= 1e-4
-    assert m["torque_mean"] == pytest.approx(20.0, rel=1e-3)
+    assert m["torque_mean"] == pytest.approx(20.0, rel=2e-4)  # measured 4.1e-5
 
 
 def test_speed_loop_from_standstill_to_rated_speed_holds_it_through_a_load_step():
@@ -136,20 +152,24 @@ def test_speed_loop_from_standstill_to_rated_speed_holds_it_through_a_load_step(
 @pytest.mark.parametrize("kind", sorted(KINDS))
 def test_the_surface_pm_variant_runs_every_kind(kind):
     """``dataclasses.replace(p, Lq=p.Ld)`` as a custom machine (``machine.Lq``): every kind holds the
-    torque within 2 % (the hysteresis controllers 10 %) on the machine without saliency."""
+    torque within 2 % (the hysteresis controllers 10 %) on the machine without saliency, and within
+    the measured bounds."""
     overrides, issue_bound, _ = KINDS[kind]
     spm = dataclasses.replace(IPM, Lq=IPM.Ld)
     res = dtclab.simulate(dtclab.load_scenario(None, {**AT_750, **overrides, "machine.Lq": spm.Lq}))
     assert res.plant.surface and res.plant.Lq == IPM.Ld
-    assert abs(res.metrics["torque_mean"] / 7.0 - 1.0) <= max(issue_bound, 0.02)
+    err = abs(res.metrics["torque_mean"] / 7.0 - 1.0)
+    assert err <= max(issue_bound, 0.02) and err <= SURFACE_VARIANT_BOUNDS[kind], (kind, err)
     assert res.metrics["valid"], res.metrics["invalid_reason"]
 
 
+#: Each kind's overrides and its bound on the mean torque (relative to T*), about 5× what was measured:
+#: svm 4.0e-6, MPTC 5.8e-4; the switching table's 4.26e-2 (its 9 N·m band's asymmetry) within 5 %.
 SPM_KINDS = {
-    "svm": {"control.kind": "svm"},
-    "mptc": {"control.kind": "mptc"},
+    "svm": ({"control.kind": "svm"}, 2e-5),
+    "mptc": ({"control.kind": "mptc"}, 3e-3),
     # a band of 5 % of T_nom (the default 1 N·m is 0.6 % of this machine's 181 N·m)
-    "conventional": {"control.kind": "conventional", "control.delay": 0, "control.torque_band": 9.0},
+    "conventional": ({"control.kind": "conventional", "control.delay": 0, "control.torque_band": 9.0}, 0.05),
 }
 
 
@@ -162,7 +182,7 @@ def test_the_surface_pm_preset_runs(kind):
             None,
             {
                 "machine.preset": "spmsm-28.5kW",
-                **SPM_KINDS[kind],
+                **SPM_KINDS[kind][0],
                 "control.ts": 50e-6,
                 "operation.speed_rpm": 750.0,
                 "operation.torque_ref": 90.0,
@@ -173,4 +193,5 @@ def test_the_surface_pm_preset_runs(kind):
         )
     )
     assert res.metrics["valid"], res.metrics["invalid_reason"]
-    assert abs(res.metrics["torque_mean"] / 90.0 - 1.0) <= 0.05
+    err = abs(res.metrics["torque_mean"] / 90.0 - 1.0)
+    assert err <= SPM_KINDS[kind][1], (kind, err)

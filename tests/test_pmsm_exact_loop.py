@@ -109,7 +109,7 @@ def _window_integrals(res, ta: float, tb: float, points: int = 12):
 
 def test_metrics_and_the_energy_balance_of_a_pmsm_run():
     """Kang–Sul with the real inverter (the sawtooth, dead time, drops): the metrics equal the window
-    integrals of the recorded solution (measured ≤ 7e-14), and the energy balance
+    integrals of the recorded solution (measured ≤ 6.9e-14), and the energy balance
     ``∫ 3/2 u·i = ∫ 3/2 Rs |i|² + ΔW + ∫ T ω_m`` closes with the field energy ``3/4 iᵀ L(θ) i``
     of the reference model (measured 1.7e-14 of the input)."""
     sc = dtclab.load_scenario(
@@ -120,21 +120,24 @@ def test_metrics_and_the_energy_balance_of_a_pmsm_run():
     ta, tb = 0.01, 0.03
     acc = _window_integrals(res, ta, tb)
     mean = acc["T"] / (tb - ta)
-    assert m["torque_mean"] == pytest.approx(mean, rel=1e-12)
-    assert m["flux_mean"] == pytest.approx(acc["flux"] / (tb - ta), rel=1e-12)
-    assert m["current_rms"] == pytest.approx(math.sqrt(acc["i2"] / (tb - ta) / 2.0), rel=1e-12)
+    # two quadratures' accumulated rounding: measured 2.9e-14, 6.9e-14, 5.5e-14
+    assert m["torque_mean"] == pytest.approx(mean, rel=3e-13, abs=0)
+    assert m["flux_mean"] == pytest.approx(acc["flux"] / (tb - ta), rel=3e-13, abs=0)
+    assert m["current_rms"] == pytest.approx(math.sqrt(acc["i2"] / (tb - ta) / 2.0), rel=3e-13, abs=0)
     var = acc["T2"] / (tb - ta) - mean * mean
-    assert m["torque_std"] == pytest.approx(math.sqrt(var), rel=1e-6)  # (the brute force's T² − T̄² cancels)
+    # the brute force's T² − T̄² cancels, (T̄/σ)² ≈ 1900 times its rounding: measured 8.2e-10
+    assert m["torque_std"] == pytest.approx(math.sqrt(var), rel=5e-9, abs=0)
     w = float(res.segments["omega_e"][0])
     ps = res.state_at([ta, tb])[0]
     d_w = field_energy(p, complex(ps[1]), w * tb) - field_energy(p, complex(ps[0]), w * ta)
-    assert acc["in"] == pytest.approx(acc["cu"] + d_w + acc["mech"], rel=1e-12)
+    assert acc["in"] == pytest.approx(acc["cu"] + d_w + acc["mech"], rel=1e-13, abs=0)  # measured 1.7e-14
     assert acc["mech"] > 0.5 * acc["in"]  # a motoring drive: most of it reaches the shaft
 
 
 def test_dense_output_and_the_state_between_segments():
-    """``Result.current_at`` and the dense output at instants inside segments agree with ``solve_ivp``
-    from the segment's start (measured 1.6e-15 of the peak)."""
+    """``Result.current_at`` at instants inside segments agrees with ``solve_ivp`` from the segment's
+    start (measured 2.9e-14 of the peak); the dense output with the current and torque of the
+    reference model at the recorded flux and magnet vector (``Result.state_at``)."""
     sc = dtclab.load_scenario(None, {**RUNS["svm-real"], "output.dt": 1e-6})
     res = dtclab.simulate(sc)
     seg, p = res.segments, res.plant
@@ -157,10 +160,14 @@ def test_dense_output_and_the_state_between_segments():
         worst = max(worst, abs(res.current_at([t])[0] - ref))
     peak = np.max(np.abs(res.dense.i_s))
     assert worst <= 1e-13 * peak, worst / peak
-    # the dense grid is the solution at its instants
-    t = res.dense.t[::97]
-    assert np.max(np.abs(res.dense.i_s[::97] - res.current_at(t))) <= 1e-13 * peak
-    assert np.max(np.abs(res.dense.torque[::97] - res.torque_at(t))) <= 1e-13 * p.T_nom
+    # the dense grid is the solution at its instants: the reference model's current of the state
+    # there, ``i = L(θ)⁻¹(ψ_s − ψ_m)`` with θ the magnet vector's angle, and ``T = 1.5 pp Im(conj(ψ_s) i)``
+    # (measured 2.7e-14 of the peak — ψ_s − ψ_m cancels digits — and 2.4e-15 of T_nom)
+    ps, pm = res.state_at(res.dense.t)
+    i_ref = np.array([current(p, complex(x), math.atan2(y.imag, y.real)) for x, y in zip(ps, pm)])
+    t_ref = 1.5 * p.pp * (np.conj(ps) * i_ref).imag
+    assert np.max(np.abs(res.dense.i_s - i_ref)) <= 1e-13 * peak
+    assert np.max(np.abs(res.dense.torque - t_ref)) <= 2e-14 * p.T_nom
 
 
 def test_mechanics_against_solve_ivp():
@@ -210,7 +217,8 @@ def test_mechanics_against_solve_ivp():
 def test_the_over_current_trip_of_a_pmsm():
     """A torque step far beyond the machine's rating with ``inverter.current_limit = 12 A``: the run
     ends where a phase current reaches the limit — on the recorded solution (its last state) and
-    against a ``solve_ivp`` of the same voltages with the crossing as an event (measured 3e-15)."""
+    against a ``solve_ivp`` of the same voltages with the crossing as an event (measured 0: the same
+    double; the bound 1e-13, as solve_ivp's rtol 1e-12 may move its root)."""
     sc = dtclab.load_scenario(
         None,
         {
@@ -225,7 +233,7 @@ def test_the_over_current_trip_of_a_pmsm():
     res = dtclab.simulate(sc)
     trip = res.trip
     assert trip is not None and trip.time > 0.01 and res.end_time == trip.time
-    assert abs(trip.current) == pytest.approx(12.0, rel=1e-12)
+    assert abs(trip.current) == pytest.approx(12.0, rel=1e-14, abs=0)  # rounding: measured 8.9e-16
     grid = np.linspace(0.0, trip.time, 100_001)[:-1]
     assert np.max(np.abs(np.stack(phase_currents(res.current_at(grid))))) < 12.0
     assert not res.metrics["valid"] and res.metrics["invalid_reason"].startswith("over-current trip")
@@ -256,7 +264,7 @@ def test_the_over_current_trip_of_a_pmsm():
         if hits:
             found = t0 + min(hits)
             break
-    assert found == pytest.approx(trip.time, rel=1e-11)
+    assert found == pytest.approx(trip.time, rel=1e-13, abs=0)
 
 
 def _commands(res):
@@ -280,7 +288,7 @@ def test_dead_time_and_threshold_on_a_pmsm_match_the_leg_by_leg_replay():
     """DTC-SVM with 2 µs dead time and 0.9 V threshold on the PMSM: the commands it issued, replayed
     through three independent legs (``reference_models.Legs``, their blanking and current signs
     taken from the reference model's current at every event) and the stationary-frame PMSM model
-    (DOP853, rtol 1e-12), give the engine's current (measured 3e-15 of the peak) and, piece by
+    (DOP853, rtol 1e-12), give the engine's current (measured 1.8e-13 of the peak) and, piece by
     piece, its applied voltage."""
     sc = dtclab.load_scenario(None, RUNS["svm-real"])
     res = dtclab.simulate(sc)
