@@ -65,16 +65,18 @@ def test_the_temperature_is_a_basis_exactly_where_every_run_has_a_device():
 def test_linear_levels_are_multiples_of_a_1_2_5_step():
     assert linear_levels(61.3, 74.8) == [65.0, 70.0]  # steps 1 and 2 give 13 and 7 values, 5 gives two
     assert linear_levels(60.0, 100.0) == [60.0, 70.0, 80.0, 90.0, 100.0]  # the ends count
-    assert linear_levels(60.2, 60.9) == pytest.approx([60.2, 60.4, 60.6, 60.8], abs=1e-12)  # steps 0.1: 8
-    assert linear_levels(81.01, 81.04) == pytest.approx([81.01, 81.02, 81.03, 81.04], abs=1e-12)
+    # rounding: measured 7.1e-15 (1 ulp at 60) and 0, the bound 7–14 ulp
+    assert linear_levels(60.2, 60.9) == pytest.approx([60.2, 60.4, 60.6, 60.8], abs=1e-13)  # steps 0.1: 8
+    assert linear_levels(81.01, 81.04) == pytest.approx([81.01, 81.02, 81.03, 81.04], abs=1e-13)
     assert linear_levels(70.0, 70.0) == [70.0]  # no span: the one value
     assert linear_levels(75.0, 70.0) == []
 
 
 def test_a_temperature_reading_is_linear_in_x():
     xs, ys, runs = [80.0, 90.0, 120.0], [3.0, 1.0, 0.5], [4, 5, 6]
-    assert read(xs, ys, runs, 85.0, log=False).value == pytest.approx(2.0, rel=1e-14)
-    assert read(xs, ys, runs, 100.0, log=False).value == pytest.approx(1.0 - 0.5 / 3.0, rel=1e-14)
+    # rounding: measured 0, the bounds ~10 ulp
+    assert read(xs, ys, runs, 85.0, log=False).value == pytest.approx(2.0, rel=2e-15, abs=0)
+    assert read(xs, ys, runs, 100.0, log=False).value == pytest.approx(1.0 - 0.5 / 3.0, rel=2e-15, abs=0)
     assert read(xs, ys, runs, 100.0).value != pytest.approx(1.0 - 0.5 / 3.0, rel=1e-3)  # the log reading differs
 
 
@@ -100,8 +102,9 @@ def test_the_temperature_fronts_are_the_non_dominated_runs_and_every_run_is_abov
     for r in runs:
         p_t = (r["transistor_conduction_loss_w"] + r["transistor_switching_loss_w"]) / 6.0
         p_d = (r["diode_conduction_loss_w"] + r["diode_recovery_loss_w"]) / 6.0
-        assert r["junction_temperature_transistor_mean_c"] == pytest.approx(80.0 + 0.64 * p_t, abs=1e-9)
-        assert r["junction_temperature_diode_mean_c"] == pytest.approx(80.0 + 1.14 * p_d, abs=1e-9)
+        # the window mean's accumulated rounding: measured ≤ 9.9e-14 K
+        assert r["junction_temperature_transistor_mean_c"] == pytest.approx(80.0 + 0.64 * p_t, abs=1e-12)
+        assert r["junction_temperature_diode_mean_c"] == pytest.approx(80.0 + 1.14 * p_d, abs=1e-12)
         assert r[TEMPERATURE_BASIS] > max(
             r["junction_temperature_transistor_mean_c"], r["junction_temperature_diode_mean_c"]
         )
@@ -130,7 +133,7 @@ def test_a_reading_at_a_temperature_between_two_front_runs_is_their_linear_inter
         cell = next(c for t in block["tables"] if t["metric"] == metric for c in t["cells"])
         got = cell["readings"]["kang_sul"]
         expected = left[metric] + 0.3 * (right[metric] - left[metric])
-        assert got["value"] == pytest.approx(expected, rel=1e-12)
+        assert got["value"] == pytest.approx(expected, rel=2e-13, abs=0)  # rounding: measured 3.4e-14
         assert (got["left"], got["right"]) == (left["run"], right["run"])
         assert got["lo"] == min(left[metric], right[metric]) and got["hi"] == max(left[metric], right[metric])
         checked += 1

@@ -321,11 +321,13 @@ def test_the_local_average_integrals_are_the_classic_sine_triangle_formulas():
         c = math.cos(phi)
         assert p_t == pytest.approx(
             dev.v_t0 * i_amp * (1 / (2 * math.pi) + mm * c / 8) + dev.r_t * i_amp**2 * (1 / 8 + mm * c / (3 * math.pi)),
-            rel=1e-11,
+            rel=1e-13,  # quad's epsrel (measured 0 and 3.7e-16)
+            abs=0,
         )
         assert p_d == pytest.approx(
             dev.v_d0 * i_amp * (1 / (2 * math.pi) - mm * c / 8) + dev.r_d * i_amp**2 * (1 / 8 - mm * c / (3 * math.pi)),
-            rel=1e-11,
+            rel=1e-13,
+            abs=0,
         )
 
 
@@ -353,8 +355,9 @@ def test_open_loop_svm_losses_equal_the_analytic_mean_losses(speed, torque):
     p_t, p_sw, p_d, p_rr = _analytic(abs(u_ref), vdc, abs(i1), phi, dev, 1.0 / ts)
     got = (transistors[CONDUCTION], transistors[SWITCHING], diodes[CONDUCTION], diodes[SWITCHING])
     want = (6 * p_t, 6 * p_sw, 6 * p_d, 6 * p_rr)
-    # measured (M = 0.54, 0.19, 0.63; cos φ = 0.71, 0.77, −0.62): conduction within 6e-5 (the current
-    # ripple), the transistors' switching within 0.22 %, the diodes' recovery −0.6 … −1.6 % (E_rr is
-    # taken at the turn-on edges only, where the ripple does not cancel as between E_on and E_off)
-    for g, e, tol in zip(got, want, (5e-4, 0.02, 5e-4, 0.02)):
+    # measured (M = 0.54, 0.19, 0.63; cos φ = 0.71, 0.77, −0.62): the transistors' conduction within
+    # 6e-5, the diodes' within 8.5e-6 (the current ripple), the transistors' switching within 0.22 %,
+    # the diodes' recovery −0.6 … −1.6 % (E_rr is taken at the turn-on edges only, where the ripple
+    # does not cancel as between E_on and E_off)
+    for g, e, tol in zip(got, want, (5e-4, 0.02, 5e-5, 0.02)):
         assert g == pytest.approx(e, rel=tol)

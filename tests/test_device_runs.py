@@ -115,15 +115,16 @@ def test_the_machine_and_the_controller_see_the_mean_resistance():
         else:
             r_mean = 0.5 * (_at(t, "r_t", t_hs) + _at(t, "r_d", t_hs))
             v_mean = 0.5 * (_at(t, "v_t0", t_hs) + _at(t, "v_d0", t_hs))
-        assert sc.plant_machine().Rs == pytest.approx(rs + r_mean, rel=1e-13)
-        assert sc.controller_machine().Rs == pytest.approx(1.5 * (rs + r_mean), rel=1e-13)
+        # rounding: measured 0, the bounds ~10 ulp
+        assert sc.plant_machine().Rs == pytest.approx(rs + r_mean, rel=2e-15, abs=0)
+        assert sc.controller_machine().Rs == pytest.approx(1.5 * (rs + r_mean), rel=2e-15, abs=0)
         off = dtclab.load_scenario(
             None, {"inverter.device": name, "inverter.heatsink_temperature": t_hs, "control.model_on_resistance": False}
         )
         assert off.controller_machine().Rs == rs
         from dtclab.engine.simulation import inverter_of
 
-        assert inverter_of(sc).v_th == pytest.approx(v_mean, rel=1e-13)
+        assert inverter_of(sc).v_th == pytest.approx(v_mean, rel=2e-15, abs=0)
 
 
 def test_the_keys_a_device_replaces_are_named_once(runs):
@@ -150,23 +151,28 @@ def test_the_device_losses_add_up_and_the_means_are_the_networks_steady_state(ru
     m = runs[name].metrics
     parts = [m[k] for k in DEVICE_LOSS_KEYS]
     assert all(p is not None and p >= 0.0 for p in parts) and parts[0] > 0 and parts[2] > 0
-    assert m["inverter_loss_w"] == pytest.approx(sum(parts), rel=1e-14)
-    assert m["switching_loss_w"] == pytest.approx(parts[1] + parts[3], rel=1e-14)
-    assert m["conduction_loss_w"] == pytest.approx(parts[0] + parts[2], rel=1e-14)
+    # accounting identities (the same energies summed two ways): they only catch a mis-sliced sum
+    # (rounding: measured 0, 1.5e-16, 2.1e-16)
+    assert m["inverter_loss_w"] == pytest.approx(sum(parts), rel=2e-15, abs=0)
+    assert m["switching_loss_w"] == pytest.approx(parts[1] + parts[3], rel=2e-15, abs=0)
+    assert m["conduction_loss_w"] == pytest.approx(parts[0] + parts[2], rel=2e-15, abs=0)
     t = _library()[name]
     r_t = sum(r for r, _ in t["zth_t"])
     t_hs = 70.0
+    # the means against T_hs + R_th·P̄: the window mean's accumulated rounding, measured ≤ 1.6e-13 K
     if t["transistor"] == "mosfet":  # one die per switch: its transistor's and body diode's losses
         expected = t_hs + r_t * (parts[0] + parts[1] + parts[2] + parts[3]) / 6
-        assert m["junction_temperature_transistor_mean_c"] == pytest.approx(expected, abs=1e-9)
+        assert m["junction_temperature_transistor_mean_c"] == pytest.approx(expected, abs=1e-12)
         assert m["junction_temperature_diode_mean_c"] == m["junction_temperature_transistor_mean_c"]
     else:
         r_d = sum(r for r, _ in t["zth_d"])
         # the mean over the six of T_hs + R_th·P̄ is T_hs + R_th·(the six's total)/6
         assert m["junction_temperature_transistor_mean_c"] == pytest.approx(
-            t_hs + r_t * (parts[0] + parts[1]) / 6, abs=1e-9
+            t_hs + r_t * (parts[0] + parts[1]) / 6, abs=1e-12
         )
-        assert m["junction_temperature_diode_mean_c"] == pytest.approx(t_hs + r_d * (parts[2] + parts[3]) / 6, abs=1e-9)
+        assert m["junction_temperature_diode_mean_c"] == pytest.approx(
+            t_hs + r_d * (parts[2] + parts[3]) / 6, abs=1e-12
+        )
     assert m["junction_temperature_max_c"] > max(
         m["junction_temperature_transistor_mean_c"], m["junction_temperature_diode_mean_c"]
     )
