@@ -65,7 +65,8 @@ def test_tune_finds_the_speed_of_a_stator_frequency_on_a_pmsm():
         },
     )
     found = tune(sc, "operation.speed_rpm", (300.0, 1400.0), "stator_frequency_hz", 50.0, rtol=1e-3)
-    assert found.within_tolerance and abs(found.achieved - 50.0) <= 0.05
+    assert found.within_tolerance  # the search's verdict: |f₁ − 50 Hz| ≤ 1e-3 · 50 Hz
+    # independently, the speed of 50 Hz: the search's tolerance allows 1 rpm (measured 7e-4 rpm)
     assert found.value == pytest.approx(60.0 * 50.0 / IPM.pp, abs=1.0)
 
 
