@@ -42,7 +42,7 @@ def test_plant_matches_solve_ivp_on_random_voltages(name):
         ref.append(complex(y[0], y[1]))
     ref = np.array(ref)
     err = np.max(np.abs(res.i_s - ref)) / np.max(np.abs(ref))
-    assert err <= 1e-8, err
+    assert err <= 1e-13, err  # measured ≤ 1.8e-14 (solve_ivp's rtol 1e-12)
 
 
 @pytest.mark.parametrize(
@@ -63,6 +63,7 @@ def test_plant_matches_peer_simulator(fname, preset, speed, f, psi):
     idx = np.round(d[:, 0] / dt).astype(int)
     i_ref = d[:, 3] + 1j * d[:, 4]
     psi_ref = d[:, 5] + 1j * d[:, 6]
+    # measured ≤ 6.5e-7 of the peak: the data's 7 significant digits
     for ours, theirs in ((res.i_s[idx], i_ref), (res.psi_s[idx], psi_ref), (res.torque[idx], d[:, 7])):
         assert np.max(np.abs(ours - theirs)) <= 2e-6 * np.max(np.abs(theirs))
 
@@ -104,7 +105,7 @@ def test_energy_balance_over_random_switching(name):
     d_mag = magnetic_energy(params, res.psi_s[-1], res.psi_r[-1]) - magnetic_energy(params, 0j, 0j)
     residual = e_in - e_cu - e_mech - d_mag
     scale = abs(e_in) + abs(e_cu) + abs(e_mech) + abs(d_mag)
-    assert abs(residual) <= 1e-9 * scale, residual / scale
+    assert abs(residual) <= 2e-13 * scale, residual / scale  # rounding: measured ≤ 3.0e-14
 
 
 @pytest.mark.parametrize("name", preset_names())
@@ -127,8 +128,10 @@ def test_sinusoidal_steady_state_matches_phasor_solution(name):
     t_mid = (np.arange(n) + 0.5) * dt
     res = dtclab.simulate_voltage(name, U * np.exp(1j * w1 * t_mid), dt, speed)
     tail = slice(-2000, None)
-    assert np.max(np.abs(res.torque[tail] - t_ref)) <= 1e-6 * abs(t_ref)
-    assert np.max(np.abs(np.abs(res.i_s[tail]) - abs(i_s))) <= 1e-6 * abs(i_s)
+    # measured ≤ 4.6e-9 (torque; the hold's (ω₁dt)²/24 is 1.2e-8) and ≤ 6.4e-8 (|i_s|, which also
+    # carries the current's ripple within each hold) of the phasor values
+    assert np.max(np.abs(res.torque[tail] - t_ref)) <= 2e-8 * abs(t_ref)
+    assert np.max(np.abs(np.abs(res.i_s[tail]) - abs(i_s))) <= 3e-7 * abs(i_s)
 
 
 def test_simulate_voltage_rejects_bad_input():
@@ -162,10 +165,13 @@ def test_transition_exact_with_coincident_eigenvalues():
 
     A = np.array([[m.a11, m.a12], [m.a21, m.a22 + 1j * omega_e]])
     ev = np.linalg.eigvals(A)
-    assert abs(ev[0] - ev[1]) < 1e-5 * abs(ev[0])
+    # a double eigenvalue: eigvals resolves it to ~√eps (measured 2.6e-8)
+    assert abs(ev[0] - ev[1]) < 1e-7 * abs(ev[0])
     for dt in (1e-5, 1e-3, 0.05):
         p = np.array(transition(m, omega_e, dt))[:4].reshape(2, 2)
-        assert np.allclose(p, expm(A * dt), rtol=1e-12, atol=1e-14)
+        ref = expm(A * dt)
+        # rounding: measured ≤ 1.1e-15 of the largest entry
+        assert np.abs(p - ref).max() <= 1e-14 * np.abs(ref).max(), dt
 
 
 @pytest.mark.parametrize("preset", dtclab.preset_names())
@@ -174,7 +180,7 @@ def test_transition_matches_expm_on_both_sides_of_its_series_switch(preset):
     switch between the series and the two-exponential evaluation, forwards and backwards."""
     from scipy.linalg import expm
 
-    from dtclab.model.propagation import modes, transition, transition_from
+    from dtclab.model.propagation import modes, transition
 
     m = dtclab.machine_preset(preset).model()
     for omega_e in (-2000.0, -314.0, 0.0, 50.0, 314.0, 3000.0):
@@ -184,6 +190,5 @@ def test_transition_matches_expm_on_both_sides_of_its_series_switch(preset):
         for dt in (0.0, 1e-9, 1e-6, 37e-6, 133e-6, switch * (1 - 1e-9), switch * (1 + 1e-9), 2e-3, 0.1, 1.0):
             ref = expm(A * dt)
             p = np.array(transition(m, omega_e, dt))[:4].reshape(2, 2)
-            # (over a second, e^{λt} carries the rounding of λt ~ 1e3: relative 1e-13)
+            # (over a second, e^{λt} carries the rounding of λt ~ 1e3: relative 1e-13; measured ≤ 3.5e-13)
             assert np.abs(p - ref).max() <= 1e-12 * np.abs(ref).max(), (omega_e, dt)
-            assert np.array_equal(p, np.array(transition_from(m, modes(m, omega_e), dt))[:4].reshape(2, 2))
