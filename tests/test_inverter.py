@@ -30,17 +30,19 @@ def test_state_voltage_is_amplitude_invariant_clarke(state):
     v_n = VDC * (sa + sb + sc) / 3
     va, vb, vc = VDC * sa - v_n, VDC * sb - v_n, VDC * sc - v_n
     expected = 2 / 3 * (va + A * vb + A * A * vc)
-    assert abs(state_voltage(state, VDC) - expected) < 1e-9
+    assert abs(state_voltage(state, VDC) - expected) < 3e-15 * VDC  # rounding: measured ≤ 1.8e-13 V
 
 
 def test_active_vectors_are_two_thirds_vdc_at_sixty_degrees():
     states = {1: 0b100, 2: 0b110, 3: 0b010, 4: 0b011, 5: 0b001, 6: 0b101}
     for k, st in states.items():
         u = 2 / 3 * VDC * cmath.exp(1j * (k - 1) * math.pi / 3)
-        assert abs(state_voltage(st, VDC) - u) < 1e-9
-        assert abs(vector_voltage(k, VDC) - u) < 1e-9
+        # rounding: measured ≤ 2.3e-13 V and 0
+        assert abs(state_voltage(st, VDC) - u) < 3e-15 * VDC
+        assert abs(vector_voltage(k, VDC) - u) < 3e-15 * VDC
         assert resolve_state(k, 0) == st
-    assert vector_voltage(0, VDC) == 0 and state_voltage(0, VDC) == 0 and abs(state_voltage(7, VDC)) < 1e-12
+    # rounding: measured 4.0e-14 V (2/3·Vdc·(1 + a + a²))
+    assert vector_voltage(0, VDC) == 0 and state_voltage(0, VDC) == 0 and abs(state_voltage(7, VDC)) < 5e-16 * VDC
 
 
 def _sector_by_definition(theta: float) -> int:
@@ -101,12 +103,11 @@ def test_shyu_table_one_and_its_mirror():
 
 def test_zero_vector_choice_needs_fewest_commutations():
     for prev in range(8):
-        z = zero_state_after(prev)
-        assert z in (0b000, 0b111)
-        other = 0b111 if z == 0 else 0
-        assert commutations(prev, z) <= commutations(prev, other)
-        assert commutations(prev, z) == min(bin(prev).count("1"), 3 - bin(prev).count("1"))
-        assert resolve_state(0, prev) == z
+        ones = bin(prev).count("1")
+        # 000 is ones legs away, 111 is 3 − ones: the nearer one (three legs never tie)
+        nearest = 0b000 if ones < 3 - ones else 0b111
+        assert zero_state_after(prev) == nearest, prev
+        assert resolve_state(0, prev) == nearest and resolve_state(7, prev) == nearest, prev
     assert zero_state_after(0b100) == 0b000 and zero_state_after(0b110) == 0b111
 
 
