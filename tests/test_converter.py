@@ -124,8 +124,8 @@ def test_dead_time_and_threshold_match_solve_ivp(delay, samples, r_on):
     ours = res.current_at(t)
     theirs = evaluate(pieces, t)
     err = np.max(np.abs(ours - theirs)) / np.max(np.abs(theirs))
-    # (the issue asks for 1e-8; measured 9.7e-14 and 7.8e-14: solve_ivp's rtol 1e-12)
-    assert err <= 1e-12, err
+    # (the issue asks for 1e-8; measured 9.2e-14 and 7.8e-14: solve_ivp's rtol 1e-12)
+    assert err <= 5e-13, err
     # the applied voltage of every segment is the reference legs' voltage on that piece
     seg = res.segments
     starts = np.array([p[0] for p in pieces])
@@ -135,7 +135,7 @@ def test_dead_time_and_threshold_match_solve_ivp(delay, samples, r_on):
     # the controller measured the current at its sample instants (also inside blanking intervals)
     t_s = np.concatenate([ts for ts, _ in replay_ctl.seen])
     i_meas = np.concatenate([i for _, i in replay_ctl.seen])
-    assert np.max(np.abs(i_meas - evaluate(pieces, t_s))) <= 1e-12 * np.max(np.abs(theirs))  # measured 9.3e-14
+    assert np.max(np.abs(i_meas - evaluate(pieces, t_s))) <= 5e-13 * np.max(np.abs(theirs))  # measured 8.9e-14
     # coverage: the cases the plans were made to provoke did occur
     changes = [(t_c, st ^ prev) for (t_c, st), (_, prev) in zip(commands[1:], commands) if st != prev]
     offsets = [t_c - math.floor(t_c / TS + 1e-9) * TS for t_c, _ in changes]
@@ -162,7 +162,7 @@ def test_builtin_controller_gets_the_same_inverter():
     pieces = reference_current(res, commands_of(plans, 50e-6))
     t = np.arange(0, 0.01, 1e-6)
     err = np.max(np.abs(res.current_at(t) - evaluate(pieces, t))) / np.max(np.abs(res.current_at(t)))
-    assert err <= 2e-12, err  # measured 1.6e-13 (solve_ivp's rtol 1e-12)
+    assert err <= 8e-13, err  # measured 1.6e-13 (solve_ivp's rtol 1e-12)
     # commutation counts stay those of the commands: an end of blanking adds a segment, no switching
     states = res.segments["state"]
     cmd = [st for _, st in commands_of(plans, 50e-6)]
@@ -213,8 +213,8 @@ def test_dead_time_and_threshold_match_motulator():
     i_ref = d[:, 3] + 1j * d[:, 4]
     # measured 4.2e-7 and 1.3e-7 of the peak: the data's 7 significant digits
     assert np.max(np.abs(res.current_at(t) - i_ref)) <= 1e-6 * np.max(np.abs(i_ref))
-    assert np.max(np.abs(res.torque_at(t) - d[:, 7])) <= 1e-6 * np.max(np.abs(d[:, 7]))
-    # the applied voltage from each output instant on is motulator's (printed to 7 digits)
+    assert np.max(np.abs(res.torque_at(t) - d[:, 7])) <= 5e-7 * np.max(np.abs(d[:, 7]))
+    # the applied voltage from each output instant on is motulator's (printed to 7 digits; measured 5.7e-5 V)
     # (the output instants lie on the events: 1 ns later is unambiguous)
     assert np.max(np.abs(res.voltage_at(t[:-1] + 1e-9) - (d[:-1, 1] + 1j * d[:-1, 2]))) <= 1e-4
     ideal = dtclab.simulate(
@@ -239,6 +239,7 @@ def test_volt_second_error_per_blanked_leg_is_analytic():
     starts = seg["t"]
     n_checked = 0
     cycles = {0: [], 1: [], 2: []}
+    vs = 4e-15 * vdc * td  # rounding: measured ≤ 8.5e-19 V·s (≈ 4 ulp of Vdc·t_d)
     for i in range(1, seg.size):
         changed = int(seg["state"][i] ^ seg["state"][i - 1])
         if changed == 0:
@@ -254,14 +255,14 @@ def test_volt_second_error_per_blanked_leg_is_analytic():
             e_x = vdc * td * ((1 - np.sign(i_abc[x])) / 2 - q_new)
             expected += 2 / 3 * A**x * e_x
             cycles[x].append((q_new, np.sign(i_abc[x]), e_x))
-        assert abs(e_vec - expected) <= 1e-9 * vdc * td, (t_e, e_vec, expected)
+        assert abs(e_vec - expected) <= vs, (t_e, e_vec, expected)
         if len(legs) == 1:  # one leg: its own (real) error is 3/2 a^{-x} × the space vector's
             e_leg = 1.5 * e_vec / A ** legs[0]
-            assert abs(e_leg.imag) <= 1e-9 * vdc * td
+            assert abs(e_leg.imag) <= vs
             q_new = bits(int(seg["state"][i]))[legs[0]]
             s = np.sign(i_abc[legs[0]])
             ref = -vdc * td * (1 + s) / 2 if q_new == 1 else vdc * td * (1 - s) / 2
-            assert e_leg.real == pytest.approx(ref, abs=1e-9 * vdc * td)
+            assert e_leg.real == pytest.approx(ref, rel=0, abs=vs)
             n_checked += 1
     assert n_checked > 40
     # a switching cycle (rising + falling edge at the same current sign): −t_d·Vdc·sign(i)
@@ -269,7 +270,7 @@ def test_volt_second_error_per_blanked_leg_is_analytic():
     for edges in cycles.values():
         for (q1, s1, e1), (q2, s2, e2) in zip(edges, edges[1:]):
             if q1 == 1 and q2 == 0 and s1 == s2 != 0:
-                assert e1 + e2 == pytest.approx(-td * vdc * s1, abs=1e-9 * vdc * td)
+                assert e1 + e2 == pytest.approx(-td * vdc * s1, rel=0, abs=vs)
                 pairs += 1
     assert pairs > 20
 
@@ -290,7 +291,7 @@ def test_energy_balance_with_inverter_losses():
     )
     res = dtclab.simulate(sc)
     machine = dtclab.machine_preset("kaboli2008")
-    assert res.plant.Rs == pytest.approx(machine.Rs + r_on, rel=1e-15)
+    assert res.plant.Rs == pytest.approx(machine.Rs + r_on, rel=1e-15, abs=0)
     omega_m = sc.operation.speed_rpm * 2 * math.pi / 60
     # commands: every plan segment start (the plans as executed)
     plans = [[(int(p["vec"][j]), float(p["dur"][j])) for j in range(int(p["n"]))] for p in res.plans[: sc.n_periods]]
@@ -316,8 +317,8 @@ def test_energy_balance_with_inverter_losses():
     d_mag = magnetic_energy(machine, ps1[0], pr1[0]) - magnetic_energy(machine, ps0[0], pr0[0])
     residual = e_dc - e_dev - e_cu - e_mech - d_mag
     assert e_dev > 1e-3 * e_dc  # the device losses are not negligible here
-    # (issue #11 asks for 1e-6; measured 2.0e-14)
-    assert abs(residual) <= 2e-13 * abs(e_dc), residual / e_dc
+    # (issue #11 asks for 1e-6; rounding: measured 1.2e-14)
+    assert abs(residual) <= 1e-13 * abs(e_dc), residual / e_dc
 
 
 def leg_intervals(res):
@@ -382,8 +383,9 @@ def test_min_pulse_suppresses_short_leg_pulses():
     b = dtclab.simulate(scenario(**kw), controller=PlanReplay(executed, 0))
     t = np.linspace(0, n * TS, 4001)
     assert np.array_equal(a.segments["state"], b.segments["state"])
-    assert np.allclose(a.segments["t"], b.segments["t"], rtol=0, atol=1e-18)
-    assert np.allclose(a.current_at(t), b.current_at(t), rtol=0, atol=1e-12)
+    # rounding: measured 0 and 0 (10 ulp of 1 ms and of the peak current)
+    assert np.allclose(a.segments["t"], b.segments["t"], rtol=0, atol=2e-18)
+    assert np.allclose(a.current_at(t), b.current_at(t), rtol=0, atol=10 * np.spacing(np.abs(b.current_at(t)).max()))
     assert a.metrics["switching_frequency_hz"] == b.metrics["switching_frequency_hz"]
     # every leg's executed pulse lasts at least min_pulse
     assert min(iv.min() for iv in leg_intervals(a)) >= mp
@@ -391,7 +393,8 @@ def test_min_pulse_suppresses_short_leg_pulses():
     for k, plan in enumerate(executed):
         p = a.plans[k]
         assert list(p["vec"][: p["n"]]) == [v for v, _ in plan], k
-        assert np.allclose(p["dur"][: p["n"]], [d for _, d in plan], rtol=0, atol=1e-18), k
+        # rounding: measured ≤ 6.8e-21 s (half an ulp of 100 µs)
+        assert np.allclose(p["dur"][: p["n"]], [d for _, d in plan], rtol=0, atol=6e-20), k
     # without the minimum pulse the short pulses switch
     c = dtclab.simulate(scenario(**kw), controller=PlanReplay(plans, 0))
     assert c.metrics["switching_frequency_hz"] > a.metrics["switching_frequency_hz"]
@@ -500,7 +503,7 @@ def test_python_loop_gets_the_same_inverter_as_the_compiled_loop():
     )
     assert np.array_equal(fast.segments["state"], slow.segments["state"])
     assert np.array_equal(fast.segments["u"], slow.segments["u"])
-    assert np.allclose(fast.segments["psi_s"], slow.segments["psi_s"], rtol=0, atol=1e-12)
+    assert np.allclose(fast.segments["psi_s"], slow.segments["psi_s"], rtol=0, atol=1e-15)  # rounding: measured 0
 
 
 def test_inverter_keys_are_validated():
