@@ -92,8 +92,8 @@ def test_switching_loss_equals_the_independent_integration(kind, speed):
     ref, count = _reference_loss(res, sc.inverter.e_sw)
     window = sc.operation.duration - sc.operation.settle
     assert count == round(res.metrics["switching_frequency_hz"] * 6 * window) > 20  # the same commutations
-    # measured agreement 7e-14 – 3.3e-13 (solve_ivp at rtol 1e-12 across every segment)
-    assert res.metrics["switching_loss_w"] == pytest.approx(ref, rel=5e-12)
+    # measured agreement 6.1e-14 – 3.2e-13 (solve_ivp at rtol 1e-12 across every segment)
+    assert res.metrics["switching_loss_w"] == pytest.approx(ref, rel=1.5e-12, abs=0)
     assert ref > 0.1
 
 
@@ -102,7 +102,8 @@ def test_switching_loss_scales_with_the_coefficient_and_is_zero_without_it():
     default = dtclab.simulate(dtclab.load_scenario(None, base)).metrics
     double = dtclab.simulate(dtclab.load_scenario(None, {**base, "inverter.e_sw": 2 * E_SW_DEFAULT})).metrics
     zero = dtclab.simulate(dtclab.load_scenario(None, {**base, "inverter.e_sw": 0.0})).metrics
-    assert double["switching_loss_w"] == pytest.approx(2 * default["switching_loss_w"], rel=1e-14)
+    # rounding: measured 0 (a doubled coefficient doubles every term exactly)
+    assert double["switching_loss_w"] == pytest.approx(2 * default["switching_loss_w"], rel=1e-15, abs=0)
     assert zero["switching_loss_w"] == 0.0
     changed = ("switching_loss_w", "inverter_loss_w")
     assert {k: v for k, v in zero.items() if k not in changed} == {k: v for k, v in default.items() if k not in changed}
@@ -112,7 +113,7 @@ def test_switching_loss_scales_with_the_coefficient_and_is_zero_without_it():
 
 def test_default_coefficient_is_the_datasheet_energy_per_commutation():
     # Bourns BIDNW30N60H3: E_ts = 2.3 mJ at 400 V, 30 A; one switching cycle = two commutations
-    assert E_SW_DEFAULT == pytest.approx(2.3e-3 / (2 * 400 * 30), rel=1e-15)
+    assert E_SW_DEFAULT == pytest.approx(2.3e-3 / (2 * 400 * 30), rel=1e-15, abs=0)  # rounding: measured 0
     assert dtclab.load_scenario(None).inverter.e_sw == E_SW_DEFAULT
 
 
@@ -203,8 +204,8 @@ def test_conduction_loss_equals_solve_ivp_split_at_the_zero_crossings(kind, spee
         _reference_conduction(_replay(sc, res), sc.operation.settle, sc.operation.duration, V_TH_CLASS, R_ON_CLASS)
         / window
     )
-    # measured 4e-12 – 7.7e-10 (the metrics' quadrature; the plain Gauss sum of |i_x| was off by 1e-4)
-    assert res.metrics["conduction_loss_w"] == pytest.approx(ref, rel=5e-9)
+    # measured 3.4e-14 – 5.1e-10 (the metrics' quadrature; the plain Gauss sum of |i_x| was off by 1e-4)
+    assert res.metrics["conduction_loss_w"] == pytest.approx(ref, rel=2.5e-9, abs=0)
     assert res.metrics["inverter_loss_w"] == res.metrics["switching_loss_w"] + res.metrics["conduction_loss_w"]
     assert ref > 5.0
 
@@ -234,14 +235,15 @@ def test_switching_loss_with_dead_time_is_taken_where_the_pole_changes(kind, spe
                     at_blank_end += 1
     assert at_command > 10 and at_blank_end > 10  # both kinds of commutation occur
     ref = energy / (t_b - t_a)
-    # measured 2e-14 – 3.7e-12 (solve_ivp at rtol 1e-12)
-    assert res.metrics["switching_loss_w"] == pytest.approx(ref, rel=4e-11)
+    # measured 2.6e-14 – 4.5e-13 (solve_ivp at rtol 1e-12)
+    assert res.metrics["switching_loss_w"] == pytest.approx(ref, rel=2.5e-12, abs=0)
     # the frequency still counts the commanded changes
     states = res.segments["state"][(res.segments["t"] >= t_a) & (res.segments["t"] < t_b)]
     first = np.searchsorted(res.segments["t"], t_a)
     before = res.segments["state"][first - 1]
     flips = sum(bin(int(a ^ b)).count("1") for a, b in zip([before, *states[:-1]], states))
-    assert res.metrics["switching_frequency_hz"] == pytest.approx(flips / (6 * (t_b - t_a)), rel=1e-12)
+    # rounding: measured 0
+    assert res.metrics["switching_frequency_hz"] == pytest.approx(flips / (6 * (t_b - t_a)), rel=2e-15, abs=0)
 
 
 def test_conduction_loss_closes_the_energy_balance():
@@ -298,15 +300,16 @@ def test_conduction_loss_closes_the_energy_balance():
     (ps1,), (pr1,) = res.state_at([t_b])
     e_devices = e_dc - e_cu - e_mech - (magnetic_energy(machine, ps1, pr1) - magnetic_energy(machine, ps0, pr0))
     metric = res.metrics["conduction_loss_w"] * (t_b - t_a)
-    assert len(found) > 10 and 0 < gap < 2e-3 * metric  # measured: 22 crossings, gap 8.6e-4 of the loss
-    assert metric == pytest.approx(e_devices + gap, rel=1e-10)  # measured 1.3e-11 (2.4e-13 of the DC energy)
+    assert len(found) > 10 and 0 < gap < 2e-3 * metric  # measured: 22 crossings, gap 9.2e-4 of the loss
+    assert metric == pytest.approx(e_devices + gap, rel=1e-10, abs=0)  # measured 3.8e-11
 
 
 def test_the_on_resistance_part_is_three_times_r_on_times_the_phase_rms_squared():
     """Σ_x i_x² = 3/2 |i_s|² (balanced phases), and current_rms² = mean |i_s|² / 2."""
     sc, res = _device_run("kang_sul", 700.0, **{"inverter.threshold_voltage": 0.0})
     m = res.metrics
-    assert m["conduction_loss_w"] == pytest.approx(3 * R_ON_CLASS * m["current_rms"] ** 2, rel=1e-13)
+    # rounding: measured 4.3e-15
+    assert m["conduction_loss_w"] == pytest.approx(3 * R_ON_CLASS * m["current_rms"] ** 2, rel=4e-14, abs=0)
 
 
 @pytest.mark.parametrize(
@@ -334,7 +337,7 @@ def test_abs_quadratic_is_the_integral_of_the_absolute_value(coeffs):
     cuts = sorted({-1.0, 1.0, *(r.real for r in p.roots() if abs(r.imag) < 1e-15 and -1 < r.real < 1)})
     P = p.integ()
     ref = sum(abs(P(x1) - P(x0)) for x0, x1 in zip(cuts, cuts[1:]))  # exact, numpy's polynomial algebra
-    assert _abs_quadratic(*f) == pytest.approx(ref, rel=1e-13, abs=1e-15)
+    assert _abs_quadratic(*f) == pytest.approx(ref, rel=1.5e-15, abs=0)  # rounding: measured ≤ 1.6e-16
 
 
 @pytest.mark.slow
@@ -364,5 +367,6 @@ def test_node_overshoot_bounds_the_quadratic_between_the_nodes():
 
 def test_the_device_class_is_the_datasheets_saturation_voltage_at_its_current():
     # BIDNW30N60H3: V_CE(sat) = 1.65 V at 30 A (25 °C); knee 0.9 V (Semikron SKM600GAR07E3's V_CE0)
-    assert V_TH_CLASS + R_ON_CLASS * 30.0 == pytest.approx(1.65, rel=1e-15)
-    assert (V_TH_CLASS, R_ON_CLASS) == pytest.approx((0.9, 0.025), rel=1e-15)
+    # rounding: measured 0 and 1.4e-16
+    assert V_TH_CLASS + R_ON_CLASS * 30.0 == pytest.approx(1.65, rel=1e-15, abs=0)
+    assert (V_TH_CLASS, R_ON_CLASS) == pytest.approx((0.9, 0.025), rel=1e-15, abs=0)
