@@ -40,10 +40,12 @@ def test_triangle_torque_rms_is_amplitude_over_sqrt3():
         lambda t: tref + _triangle(t, 1e-3, amp), lambda t: 5 * np.exp(1j * 2 * math.pi * 50 * t)
     )
     m = metrics_from_samples(t, w, torque, np.full_like(t, tref), i_s, psi, 0.8, 0, t[-1])
-    assert m["torque_rms_error"] == pytest.approx(amp / math.sqrt(3), rel=1e-12)
-    assert m["torque_std"] == pytest.approx(amp / math.sqrt(3), rel=1e-12)
+    # the nodes integrate the squared triangle exactly: rounding, measured 2.3e-15, 1.5e-15, 2.6e-13
+    # (the bias: the sums of T − T* at 10 N·m) and 1.8e-15
+    assert m["torque_rms_error"] == pytest.approx(amp / math.sqrt(3), rel=2e-14, abs=0)
+    assert m["torque_std"] == pytest.approx(amp / math.sqrt(3), rel=1.5e-14, abs=0)
     assert m["torque_bias"] == pytest.approx(0.0, abs=1e-12)
-    assert m["ripple_factor"] == pytest.approx(amp / math.sqrt(3) / tref, rel=1e-12)
+    assert m["ripple_factor"] == pytest.approx(amp / math.sqrt(3) / tref, rel=2e-14, abs=0)
 
 
 def test_sinusoid_has_zero_thd_and_known_rms():
@@ -53,12 +55,13 @@ def test_sinusoid_has_zero_thd_and_known_rms():
         lambda t: np.full_like(t, 3.0), lambda t: i0 * np.exp(1j * w1 * t), w1=w1, periods=1, tp=0.0371
     )
     m = metrics_from_samples(t, w, torque, torque, i_s, psi, 0.8, 0, t[-1])
-    assert m["current_thd"] == pytest.approx(0.0, abs=1e-9)
-    assert m["current_ripple_rms"] == pytest.approx(0.0, abs=1e-8)
-    assert m["current_rms"] == pytest.approx(abs(i0) / math.sqrt(2), rel=1e-12)
-    assert m["stator_frequency_hz"] == pytest.approx(43.0, rel=1e-9)
+    # rounding: measured 7.1e-14, 3.8e-13 A, 5.2e-14, 1.6e-14, 1.7e-13 and 7.3e-17 Wb
+    assert m["current_thd"] == pytest.approx(0.0, abs=5e-13)
+    assert m["current_ripple_rms"] == pytest.approx(0.0, abs=3e-12)
+    assert m["current_rms"] == pytest.approx(abs(i0) / math.sqrt(2), rel=5e-13, abs=0)
+    assert m["stator_frequency_hz"] == pytest.approx(43.0, rel=1.5e-13, abs=0)
     assert m["ripple_factor"] == pytest.approx(0.0, abs=1e-12)
-    assert m["flux_rms_error"] == pytest.approx(0.0, abs=1e-12)
+    assert m["flux_rms_error"] == pytest.approx(0.0, abs=7e-16)
 
 
 def test_harmonic_content_counts_as_ripple():
@@ -71,15 +74,17 @@ def test_harmonic_content_counts_as_ripple():
         tp=0.02,
     )
     m = metrics_from_samples(t, w, torque, torque, i_s, psi, 0.8, 0, t[-1])
-    assert m["current_thd"] == pytest.approx(i5 / i1, rel=1e-9)
-    assert m["current_ripple_rms"] == pytest.approx(i5 / math.sqrt(2), rel=1e-9)
+    # rounding: measured 6.8e-15 and 3.8e-14
+    assert m["current_thd"] == pytest.approx(i5 / i1, rel=7e-14, abs=0)
+    assert m["current_ripple_rms"] == pytest.approx(i5 / math.sqrt(2), rel=4e-13, abs=0)
 
 
 def test_sine_torque_ripple_factor():
     t0, a = 8.0, 2.0
     t, w, torque, i_s, psi = _analytic(lambda t: t0 + a * np.sin(2 * math.pi * 1e3 * t), lambda t: 0 * t + 1.0)
     m = metrics_from_samples(t, w, torque, np.full_like(t, t0), i_s, psi, 0.8, 0, t[-1])
-    assert m["ripple_factor"] == pytest.approx(a / math.sqrt(2) / t0, rel=1e-6)
+    # 4 nodes per 20 µs of a 1 kHz sine integrate its square to rounding: measured 4.9e-15
+    assert m["ripple_factor"] == pytest.approx(a / math.sqrt(2) / t0, rel=5e-14, abs=0)
 
 
 def test_mean_angular_speed_unwraps_many_turns():
@@ -87,8 +92,9 @@ def test_mean_angular_speed_unwraps_many_turns():
     wts = np.full(t.size, t[1])
     for w in (314.0, -77.0, 0.0):
         x = 2.0 * np.exp(1j * (w * t + 1.0))
-        assert mean_angular_speed(t, x, wts) == pytest.approx(w, abs=1e-9)
-        assert mean_angular_speed(t, x, wts, 3) == pytest.approx(w, abs=1e-9)
+        # rounding of ~300 rad of unwrapped phase: measured ≤ 4.8e-12 rad/s
+        assert mean_angular_speed(t, x, wts) == pytest.approx(w, abs=4e-11)
+        assert mean_angular_speed(t, x, wts, 3) == pytest.approx(w, abs=4e-11)
 
 
 def test_mean_angular_speed_is_not_tilted_by_ripple_at_the_edges():
@@ -96,14 +102,14 @@ def test_mean_angular_speed_is_not_tilted_by_ripple_at_the_edges():
     wts = np.full(t.size, t[1])
     ripple = 0.05 * np.sin(2 * math.pi * 3000 * t + 0.7)  # phase ripple, as PWM leaves on the flux
     x = np.exp(1j * (200.0 * t + ripple))
-    assert mean_angular_speed(t, x, wts) == pytest.approx(200.0, rel=2e-3)
+    assert mean_angular_speed(t, x, wts) == pytest.approx(200.0, rel=6e-5)  # measured 1.2e-5
 
 
 def test_ripple_factor_is_positive_for_negative_torque():
     t0, a = -8.0, 2.0
     t, w, torque, i_s, psi = _analytic(lambda t: t0 + a * np.sin(2 * math.pi * 1e3 * t), lambda t: 0 * t + 1.0)
     m = metrics_from_samples(t, w, torque, np.full_like(t, t0), i_s, psi, 0.8, 0, t[-1])
-    assert m["ripple_factor"] == pytest.approx(a / math.sqrt(2) / abs(t0), rel=1e-6)
+    assert m["ripple_factor"] == pytest.approx(a / math.sqrt(2) / abs(t0), rel=3e-14, abs=0)  # measured 2.8e-15
 
 
 def _brute_force(res, dt=1e-7):
@@ -137,6 +143,18 @@ def _brute_force(res, dt=1e-7):
     }
 
 
+#: Relative bounds against the brute-force integration, ~5× the larger error measured on the two runs.
+BRUTE_FORCE_REL = {
+    "torque_mean": 3.5e-9,  # measured 7.2e-10
+    "torque_std": 2e-7,  # measured 3.9e-8
+    "torque_rms_error": 2e-7,  # measured 3.4e-8
+    "ripple_factor": 2e-7,  # measured 3.9e-8
+    "flux_rms_error": 6e-8,  # measured 1.3e-8
+    "current_rms": 2.5e-8,  # measured 5.4e-9
+    "current_ripple_rms": 1e-4,  # measured 2.1e-5
+}
+
+
 @pytest.mark.parametrize("kind, delay", [("conventional", 1), ("shyu", 0)])
 def test_simulated_metrics_match_brute_force_integration(kind, delay):
     sc = dtclab.load_scenario(
@@ -154,7 +172,7 @@ def test_simulated_metrics_match_brute_force_integration(kind, delay):
     for key, value in ref.items():
         # trapezoid at 0.1 µs against Gauss–Legendre on the exact segments; the current ripple also
         # depends on ω₁, fitted here to every 0.1 µs point and there to one node per segment
-        assert res.metrics[key] == pytest.approx(value, rel=1e-4 if key == "current_ripple_rms" else 1e-5), key
+        assert res.metrics[key] == pytest.approx(value, rel=BRUTE_FORCE_REL[key], abs=0), key
 
 
 def test_commutations_and_reference_at_nodes_count_as_defined():
@@ -191,6 +209,7 @@ def test_commutations_and_reference_at_nodes_count_as_defined():
     moments = window_moments(
         t, w, np.zeros(7), ref_times, ref_values, np.zeros(7, complex), np.zeros(7), flux_times, flux_values, 0.0
     )
-    assert moments[1] == pytest.approx(np.average(at_nodes, weights=w), rel=1e-15)
-    assert moments[3] == pytest.approx(np.average(at_nodes**2, weights=w), rel=1e-15)
-    assert moments[5] == pytest.approx(np.average(flux_at_nodes**2, weights=w), rel=1e-15)
+    # rounding: measured 0
+    assert moments[1] == pytest.approx(np.average(at_nodes, weights=w), rel=1e-15, abs=0)
+    assert moments[3] == pytest.approx(np.average(at_nodes**2, weights=w), rel=1e-15, abs=0)
+    assert moments[5] == pytest.approx(np.average(flux_at_nodes**2, weights=w), rel=1e-15, abs=0)
