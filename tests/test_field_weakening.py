@@ -52,7 +52,7 @@ def test_at_twice_base_speed_the_drive_holds_its_torque_only_with_field_weakenin
     (measured 0.32 % below)."""
     with_fw, without = run(True), run(False)
     assert with_fw.metrics["torque_mean"] == pytest.approx(T_REF, rel=0.10)
-    assert np.all(with_fw.log["flux_ref"] == pytest.approx(PSI_3000, rel=1e-15))
+    assert np.all(with_fw.log["flux_ref"] == pytest.approx(PSI_3000, rel=1e-15, abs=0))
     assert abs(with_fw.metrics["flux_mean"] - PSI_3000) < 0.02 * (PSI_NOM - PSI_3000)
     assert with_fw.metrics["warnings"] == []
     assert without.metrics["torque_mean"] < -T_REF  # not reduced: reversed
@@ -66,12 +66,15 @@ def test_the_flux_reference_is_the_law_at_the_measured_speed():
     assert (psi, sc.control.field_weakening_margin, vdc, pp) == (PSI_NOM, MARGIN, VDC, PP)
     assert PSI_3000 == pytest.approx(0.4466, abs=5e-5)  # the docstrings' value (Vdc/2 for Vdc/√3: 0.387)
     w_base = base_speed(fw, vdc)
-    assert w_base == pytest.approx(0.9 * vdc / (math.sqrt(3) * psi), rel=1e-15)
+    # rounding: measured 1.3e-16 and ≤ 2.0e-16 (the law written out here against the module's)
+    assert w_base == pytest.approx(0.9 * vdc / (math.sqrt(3) * psi), rel=1e-15, abs=0)
     for rpm in (0.0, 500.0, -1800.0, 2400.0, 3000.0, -6000.0):
-        assert flux_reference(fw, vdc, rpm * math.pi / 30, 0.0) == pytest.approx(law(psi, 0.9, vdc, pp, rpm), rel=1e-15)
+        assert flux_reference(fw, vdc, rpm * math.pi / 30, 0.0) == pytest.approx(
+            law(psi, 0.9, vdc, pp, rpm), rel=1e-15, abs=0
+        )
     for rpm in (1000.0, 3000.0):  # below and above base speed (2061 rpm): what the engine gives the controller
         res = run(True, "conventional", rpm, **{"operation.duration": 0.02, "operation.settle": 0.01})
-        assert np.all(res.log["flux_ref"] == pytest.approx(law(psi, 0.9, vdc, pp, rpm), rel=1e-15))
+        assert np.all(res.log["flux_ref"] == pytest.approx(law(psi, 0.9, vdc, pp, rpm), rel=1e-15, abs=0))
     res = run(False, "conventional", 3000.0, **{"operation.duration": 0.02, "operation.settle": 0.01})
     assert np.all(res.log["flux_ref"] == psi)
 
@@ -85,7 +88,7 @@ def test_every_builtin_controller_follows_the_per_period_flux_reference(kind):
     the others 0.002–0.020 Wb; against the nominal flux it would exceed the gap)."""
     res = run(True, kind, **{"operation.duration": 0.2})
     ref, nominal = PSI_3000, res.scenario.flux_ref
-    assert np.all(res.log["flux_ref"] == pytest.approx(ref, rel=1e-15))
+    assert np.all(res.log["flux_ref"] == pytest.approx(ref, rel=1e-15, abs=0))
     assert abs(res.metrics["flux_mean"] - ref) < (0.15 if kind == "conventional" else 0.03) * (nominal - ref)
     assert res.metrics["flux_rms_error"] < 0.25 * (nominal - ref)
     if kind == "svm":  # the metric against a sampled integral of (|ψ_s| − ψ*_k)²
@@ -93,7 +96,7 @@ def test_every_builtin_controller_follows_the_per_period_flux_reference(kind):
         k = np.floor(t / res.scenario.control.ts + 1e-9).astype(int)
         ps, _ = res.state_at(t)
         brute = math.sqrt(np.mean((np.abs(ps) - res.log["flux_ref"][k]) ** 2))
-        assert res.metrics["flux_rms_error"] == pytest.approx(brute, rel=3e-7)  # measured 2.7e-8
+        assert res.metrics["flux_rms_error"] == pytest.approx(brute, rel=1.4e-7, abs=0)  # measured 2.7e-8
 
 
 def test_magnetising_ramps_to_the_flux_reference_of_the_samples():
@@ -112,7 +115,7 @@ def test_magnetising_ramps_to_the_flux_reference_of_the_samples():
         },
     )
     ref, nominal = PSI_3000, res.scenario.flux_ref
-    assert np.all(res.log["flux_ref"] == pytest.approx(ref, rel=1e-15))
+    assert np.all(res.log["flux_ref"] == pytest.approx(ref, rel=1e-15, abs=0))
     ps, _ = res.state_at(np.linspace(0.03, 0.05, 2001))
     assert abs(np.abs(ps).mean() - ref) < 0.10 * (nominal - ref)  # measured 0.043
 
@@ -140,4 +143,4 @@ def test_a_plain_python_controller_sees_the_flux_reference():
         },
     )
     dtclab.simulate(sc, controller=Recorder())
-    assert seen and all(x == pytest.approx(PSI_3000, rel=1e-15) for x in seen)
+    assert seen and all(x == pytest.approx(PSI_3000, rel=1e-15, abs=0) for x in seen)

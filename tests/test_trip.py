@@ -71,7 +71,7 @@ def test_the_run_ends_where_a_phase_current_reaches_the_limit(tripped):
     assert trip.limit == res.scenario.inverter.current_limit
     x = "abc".index(trip.phase)
     i_x = _phases(res.current_at([trip.time]))[:, 0]
-    assert i_x[x] == pytest.approx(trip.current, rel=AT_LIMIT)
+    assert i_x[x] == pytest.approx(trip.current, rel=5e-14, abs=0)  # rounding: measured 7.3e-15
     assert abs(trip.current) == pytest.approx(trip.limit, rel=AT_LIMIT)
     assert np.max(np.abs(i_x)) <= trip.limit * (1 + AT_LIMIT)
     # below the limit everywhere before: a fine grid and every quadrature node of the solution
@@ -87,7 +87,7 @@ def test_the_run_ends_where_a_phase_current_reaches_the_limit(tripped):
 def test_the_trip_instant_agrees_with_solve_ivp_of_the_same_drive(name):
     """The recorded voltages replayed through the machine written in currents (DOP853, rtol 1e-12),
     each segment from the replay's own state, with ``|i_x| = limit`` as a terminal event: the first
-    event is the trip (measured 1.7e-13 and 2.8e-15 relative apart; 2e-12 allows for the
+    event is the trip (measured 1.7e-13 and 2.8e-15 relative apart; 8e-13 allows for the
     reference's own rtol)."""
     res = dtclab.simulate(dtclab.load_scenario(None, TRIPS[name]))
     trip = res.trip
@@ -126,7 +126,7 @@ def test_the_trip_instant_agrees_with_solve_ivp_of_the_same_drive(name):
             break
         y = sol.y[:, -1]
     assert found is not None
-    assert found == pytest.approx(trip.time, rel=2e-12)
+    assert found == pytest.approx(trip.time, rel=8e-13, abs=0)
 
 
 def test_the_window_ends_at_the_trip():
@@ -139,7 +139,7 @@ def test_the_window_ends_at_the_trip():
     assert trip.time > settle
     t = np.linspace(settle, trip.time, 400_001)
     mean = np.trapezoid(res.torque_at(t), t) / (trip.time - settle)
-    assert res.metrics["torque_mean"] == pytest.approx(mean, rel=2e-10)
+    assert res.metrics["torque_mean"] == pytest.approx(mean, rel=1.2e-10, abs=0)
     assert res.metrics["switching_frequency_hz"] > 0.0
     ts = res.scenario.control.ts
     k = int(trip.time // ts)  # the period it tripped in
@@ -193,11 +193,12 @@ def test_the_default_limit_is_a_multiple_of_the_rated_peak_and_a_given_one_wins(
         rated = machine_preset(name).I_nom
         assert rated > 0 and "I_nom" in preset_source(name)
         sc = dtclab.load_scenario(None, {"machine.preset": name, "operation.initial": "zero"})
-        assert sc.current_limit == pytest.approx(LIMIT_PER_RATED_PEAK * math.sqrt(2.0) * rated, rel=1e-15)
+        # rounding: measured 0
+        assert sc.current_limit == pytest.approx(LIMIT_PER_RATED_PEAK * math.sqrt(2.0) * rated, rel=1e-15, abs=0)
         assert sc.resolved().inverter.current_limit == sc.current_limit
     assert dtclab.load_scenario(None, {"inverter.current_limit": 12.5}).resolved().inverter.current_limit == 12.5
     assert dtclab.load_scenario(None, {"machine.I_nom": 10.0}).current_limit == pytest.approx(
-        LIMIT_PER_RATED_PEAK * math.sqrt(2.0) * 10.0
+        LIMIT_PER_RATED_PEAK * math.sqrt(2.0) * 10.0, rel=1e-15, abs=0
     )
 
 
