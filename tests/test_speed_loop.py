@@ -92,11 +92,12 @@ def test_default_gains_give_a_double_pole():
     """K_p = J ω_c, K_i = J ω_c²/4: the discrete loop's characteristic polynomial is (λ − (1 − ω_c T_sp/2))²."""
     t_sp = N * TS
     wc = default_bandwidth(TS, N)
-    assert wc == pytest.approx(0.1 / t_sp, rel=1e-15)
+    assert wc == pytest.approx(0.1 / t_sp, rel=1e-15, abs=0)  # rounding: measured 0
     kp, ki = default_speed_gains(J, wc)
     a = t_sp / J
     poles = np.roots([1.0, -(2 - a * kp), 1 - a * kp + a * ki * t_sp])
-    assert np.allclose(poles, 1 - wc * t_sp / 2, rtol=0, atol=1e-7)  # a double root: √eps-sensitive
+    # a double root: np.roots resolves it to ~√eps (measured 1.45e-8)
+    assert np.allclose(poles, 1 - wc * t_sp / 2, rtol=0, atol=4 * math.sqrt(np.finfo(float).eps))
 
 
 @pytest.mark.parametrize("side", [1.0, -1.0], ids=["upper", "lower"])
@@ -116,13 +117,10 @@ def test_anti_windup_holds_the_integrator_while_saturated(side):
     n_exit = int(np.argmax(side * upd < limit))
     assert n_exit > 10 and np.all(upd[:n_exit] == side * limit)
     k = np.arange(n_exit * N + 1)
-    ramp = k * TS * (side * limit - load) / J
-    assert np.allclose(
-        _run_ideal(kp, ki, limit, w_ref, load, n_exit + 1, integral0=i0)[0][: n_exit + 1],
-        ramp[::N],
-        rtol=1e-12,
-        atol=1e-12,
-    )
+    ramp = (k * TS * (side * limit - load) / J)[::N]
+    w_sat = _run_ideal(kp, ki, limit, w_ref, load, n_exit + 1, integral0=i0)[0][: n_exit + 1]
+    # rounding: measured ≤ 1.1e-14 of the ramp's end (the speed summed update by update)
+    assert np.max(np.abs(w_sat - ramp)) <= 1e-13 * np.max(np.abs(ramp))
     rest = closed_form(kp, ki, N * TS, J, w_ref, load, np.array([w[n_exit] - w_ref, i0 - load]), 400 - n_exit) + w_ref
     assert np.max(np.abs(w[n_exit:] - rest)) < 2e-14 * abs(w_ref)  # measured 2.1e-15 (upper), 2.4e-15 (lower)
 
@@ -179,7 +177,8 @@ def test_start_up_speed_step_and_load_step_on_every_preset(preset, kind):
     rpm = seg["omega_e"][late] / pp * 30 / math.pi
     assert np.all(np.abs(rpm - 1000.0) <= 10.0), (rpm.min(), rpm.max())
     assert abs(res.final_speed * 30 / math.pi - 1000.0) <= 10.0
-    assert np.max(lg["torque_ref"]) == pytest.approx(limit, rel=1e-12)  # the acceleration used the limit
+    # the acceleration used the limit (rounding: measured 0)
+    assert np.max(lg["torque_ref"]) == pytest.approx(limit, rel=1e-15, abs=0)
     assert res.metrics["speed_rms_error"] is not None
 
 
@@ -192,7 +191,7 @@ def test_the_integrator_is_held_while_magnetising():
     kp, _ = default_speed_gains(sc.controller_machine().J, default_bandwidth(sc.control.ts, sc.control.speed_divider))
     k0 = int(math.ceil(0.1 / sc.control.ts - 1e-6))
     assert np.all(res.log["torque_ref"][:k0] == 0.0)
-    assert res.log["torque_ref"][k0] == pytest.approx(kp * 10.0 * math.pi / 30.0, rel=1e-12)
+    assert res.log["torque_ref"][k0] == pytest.approx(kp * 10.0 * math.pi / 30.0, rel=1e-15, abs=0)  # measured 0
 
 
 def test_metrics_compare_with_the_torque_reference_the_controller_was_given():
@@ -203,7 +202,7 @@ def test_metrics_compare_with_the_torque_reference_the_controller_was_given():
     overlap = np.clip(np.minimum((k + 1) * ts, t_b) - np.maximum(k * ts, t_a), 0.0, None)
     mean_ref = float(np.sum(res.log["torque_ref"] * overlap) / (t_b - t_a))
     m = res.metrics
-    assert m["torque_mean"] - m["torque_bias"] == pytest.approx(mean_ref, rel=1e-9)
+    assert m["torque_mean"] - m["torque_bias"] == pytest.approx(mean_ref, rel=3e-14, abs=0)  # rounding: 3.1e-15
     times, values = res.torque_reference
     assert len(times) > 10 and set(values) <= set(res.log["torque_ref"])
 
@@ -220,7 +219,7 @@ def test_speed_rms_error_against_a_sampled_integral():
     n = seg["omega_e"][i] / res.plant.pp * 30 / math.pi
     ref = np.where(t < 0.62, 1000.0, 900.0)
     brute = math.sqrt(np.mean((n - ref) ** 2))
-    assert res.metrics["speed_rms_error"] == pytest.approx(brute, rel=5e-8)  # measured 3.5e-9
+    assert res.metrics["speed_rms_error"] == pytest.approx(brute, rel=1.7e-8, abs=0)  # measured 3.5e-9
     assert res.metrics["speed_rms_error"] > 5.0  # the step shows
 
 
@@ -355,9 +354,10 @@ def test_the_scenario_of_a_speed_loop_run_states_every_derived_value(tmp_path):
     text = (tmp_path / "run" / "scenario.toml").read_text(encoding="utf-8")
     written = tomllib.loads(text)["control"]
     wc = 0.1 / (10 * 133e-6)
-    assert written["speed_bandwidth"] == pytest.approx(wc, rel=1e-15)
-    assert written["speed_kp"] == pytest.approx(0.03 * wc, rel=1e-15)
-    assert written["speed_ki"] == pytest.approx(0.03 * wc**2 / 4, rel=1e-15)
+    # rounding: measured 0
+    assert written["speed_bandwidth"] == pytest.approx(wc, rel=1e-15, abs=0)
+    assert written["speed_kp"] == pytest.approx(0.03 * wc, rel=1e-15, abs=0)
+    assert written["speed_ki"] == pytest.approx(0.03 * wc**2 / 4, rel=1e-15, abs=0)
     assert written["torque_limit"] == 35.0
     code, _, err = invoke("run", tmp_path / "run" / "scenario.toml", "--out", tmp_path / "again")
     assert code == 0, err
@@ -371,8 +371,9 @@ def test_the_scenario_of_a_speed_loop_run_states_every_derived_value(tmp_path):
         first_ref[label] = dtclab.simulate(dtclab.load_scenario(doc, {"output.dt": 0.0})).log["torque_ref"][0]
     # the first update: T* = K_p (ω* − ω) + I_0, the integrator at the steady start's 10 N·m
     error = (710.0 - 700.0) * math.pi / 30.0
-    assert first_ref["written"] == pytest.approx(10.0 + written["speed_kp"] * error, rel=1e-12)
-    assert first_ref["halved"] == pytest.approx(10.0 + written["speed_kp"] / 2 * error, rel=1e-12)
+    # rounding: measured 1.2e-15 and 6.4e-16
+    assert first_ref["written"] == pytest.approx(10.0 + written["speed_kp"] * error, rel=1e-14, abs=0)
+    assert first_ref["halved"] == pytest.approx(10.0 + written["speed_kp"] / 2 * error, rel=1e-14, abs=0)
 
 
 def test_a_resolved_speed_loop_keeps_the_values_given_and_reloads_at_the_extremes():
@@ -383,11 +384,20 @@ def test_a_resolved_speed_loop_keeps_the_values_given_and_reloads_at_the_extreme
         None, {"control.speed_control": "pi", "control.speed_kp": 1.5, "control.torque_limit": 20.0}
     ).resolved()
     c = sc.control
-    assert (c.speed_kp, c.torque_limit) == (1.5, 20.0) and c.speed_ki == pytest.approx(0.03 * c.speed_bandwidth**2 / 4)
+    # rounding: measured 0, 0, 0, 1.5e-16 and 2e-16 (approx's default rel=1e-6 was 1e9 ulp)
+    exact = {"rel": 1e-15, "abs": 0}
+    assert (c.speed_kp, c.torque_limit) == (1.5, 20.0)
+    assert c.speed_ki == pytest.approx(0.03 * c.speed_bandwidth**2 / 4, **exact)
     c = dtclab.load_scenario(None, {"control.speed_control": "pi", "control.speed_bandwidth": 10.0}).resolved().control
-    assert (c.speed_bandwidth, c.speed_kp, c.speed_ki) == (10.0, pytest.approx(0.3), pytest.approx(0.75))
+    assert (c.speed_bandwidth, c.speed_kp, c.speed_ki) == (
+        10.0,
+        pytest.approx(0.3, **exact),
+        pytest.approx(0.75, **exact),
+    )
     extreme = {"control.speed_control": "pi", "machine.J": 1e6, "control.ts": 1e-6, "control.speed_divider": 1}
     extreme.update({"operation.duration": 1e-4, "operation.settle": 5e-5})
     sc = dtclab.load_scenario(None, extreme).resolved()
-    assert sc.control.speed_bandwidth == pytest.approx(1e5) and sc.control.speed_ki == pytest.approx(2.5e15)
+    assert sc.control.speed_bandwidth == pytest.approx(1e5, **exact) and sc.control.speed_ki == pytest.approx(
+        2.5e15, **exact
+    )
     assert dtclab.load_scenario(tomllib.loads(sc.to_toml())) == sc
