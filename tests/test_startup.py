@@ -55,10 +55,10 @@ def test_premagnetisation_from_standstill(kind):
     T = res.torque_at(t)
     ps, pr = res.state_at(t)
     # torque held at zero (the flux grows along one axis, the rotor flux parallel to it): exactly
-    assert np.max(np.abs(T)) <= 1e-9 * p.T_nom
+    assert np.max(np.abs(T)) <= 1e-15 * p.T_nom  # measured 0
     log = res.log[res.log["t"] < MAG]
     assert np.all(log["torque_ref"] == 0.0)
-    # the magnetising current follows the circuit's ramp response (window means; measured within 2.5 %)
+    # the magnetising current follows the circuit's ramp response (window means; measured within 2.7 %)
     for a, b in ((0.02, 0.03), (0.04, 0.05), (0.06, 0.1)):
         w = (t >= a) & (t < b)
         ours = np.abs(res.current_at(t[w])).mean()
@@ -67,11 +67,11 @@ def test_premagnetisation_from_standstill(kind):
     assert abs(pr[-1]) == pytest.approx(p.Lm / p.Ls * abs(ps[-1]), rel=0.03)
     # the estimator, started from zero like the plant, knows the flux
     ps_log, _ = res.state_at(log["t"])
-    assert np.max(np.abs(log["flux_est"] - np.abs(ps_log))) < 1e-5  # measured 1.05e-6 Wb
+    assert np.max(np.abs(log["flux_est"] - np.abs(ps_log))) < 5e-6  # measured 1.05e-6 Wb
     # then the torque: the shaft accelerates from standstill
     after = np.linspace(MAG + 0.02, 0.3, 20000)
     if kind == "shyu":  # deadbeat duty ratio: mean torque on T* (measured 0.016 %)
-        assert res.torque_at(after).mean() == pytest.approx(T_REF, rel=2e-3)
+        assert res.torque_at(after).mean() == pytest.approx(T_REF, rel=8e-4)
     else:  # hysteresis at a one-period delay: each active period overshoots the band's upper edge
         band = res.scenario.control.torque_band
         assert T_REF + band < res.torque_at(after).mean() < T_REF + 3 * band  # measured T* + 2.61 band
@@ -157,7 +157,7 @@ def test_the_hand_over_is_the_first_period_at_or_after_magnetize(delay):
     assert np.all(res.log["torque_ref"][:10] == 0.0)
     assert res.log["torque_ref"][10] == 10.0
     t = np.linspace(0.0, 10 * ts, 3001)[:-1]
-    assert np.max(np.abs(res.torque_at(t))) <= 1e-9 * res.plant.T_nom
+    assert np.max(np.abs(res.torque_at(t))) <= 1e-15 * res.plant.T_nom  # measured 0
     if delay == 0:
         inside = np.linspace(10 * ts, 11 * ts, 301)[1:-1]
         assert np.max(np.abs(res.torque_at(inside))) > 0.1
@@ -171,7 +171,7 @@ def test_magnetising_a_turning_rotor_turns_the_flux_with_it(speed, delay):
     torque is zero — the T-equivalent circuit's zero-slip steady state, ψ_r = (Lm/Ls) ψ_s and T = 0.
     (A flux held on a fixed axis brakes the rotor instead: −61 N·m mean at 1300 rpm, 120 A.)
     Measured here: |mean T| ≤ 0.165 N·m (asserted 0.5), the flux's speed within 5.3e-4 of ω_e
-    (asserted 5e-3), the rotor flux within 0.65 % of (Lm/Ls)|ψ_s| (asserted 3 %); the torque's
+    (asserted 2.5e-3), the rotor flux within 0.65 % of (Lm/Ls)|ψ_s| (asserted 3 %); the torque's
     hysteresis ripple stays within ±13.3 N·m (asserted 0.45·T_nom = 15.75 N·m)."""
     res = start(
         "shyu",
@@ -191,7 +191,7 @@ def test_magnetising_a_turning_rotor_turns_the_flux_with_it(speed, delay):
     assert np.max(np.abs(T)) <= 0.45 * p.T_nom
     hold = t >= 0.06
     omega = np.polyfit(t[hold], np.unwrap(np.angle(ps[hold])), 1)[0]
-    assert omega == pytest.approx(p.pp * speed * math.pi / 30.0, rel=5e-3)
+    assert omega == pytest.approx(p.pp * speed * math.pi / 30.0, rel=2.5e-3)
     last = t >= 0.09
     assert np.abs(pr[last]).mean() == pytest.approx(p.Lm / p.Ls * np.abs(ps[last]).mean(), rel=0.03)
     assert np.abs(ps[last]).mean() == pytest.approx(res.scenario.flux_ref, abs=2 * res.scenario.control.flux_band)
@@ -260,7 +260,7 @@ def test_hand_over_from_the_magnetising_plans_to_a_model_controller(kind):
     assert lg["t_apply"][0] >= MAG > lg["t_apply"][0] - ts
     predicted = lg["torque_ctl"]
     true = res.torque_at(lg["t_apply"])
-    assert np.max(np.abs(predicted - true)) < 3e-10
+    assert np.max(np.abs(predicted - true)) < 2e-10
     assert np.max(np.abs(true)) > 1.0  # the torque did start
     if kind == "mptc":
         from dtclab.common.records import CONTROLLER_STATE_DTYPE
