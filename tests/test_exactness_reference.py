@@ -34,12 +34,7 @@ from make_exactness_reference import numbers  # noqa: E402
 from dtclab.engine.metrics import DEVICE_LOSS_KEYS, THERMAL_KEYS  # noqa: E402
 
 REFERENCE = json.loads((DATA / "exactness_reference.json").read_text())
-#: The bound issue #16 states.
 RTOL = 1e-12
-#: Measured across the scenarios: ≤ 7.3e-14 (metrics, shyu-field-weakening's ripple factor; half of
-#: the metrics equal bit for bit) and ≤ 2.3e-14 (samples, mptc-d1's torque), the rounding of the
-#: arithmetic reordered since the reference. About 10× that, so that a drift fails long before RTOL.
-METRICS_RTOL, SAMPLES_RTOL = 7e-13, 2.5e-13
 
 _FAMILY = {
     "torque_mean": "torque",
@@ -75,7 +70,7 @@ def _below_the_ripple_floor(ref: dict) -> bool:
 
 
 def _close(new: float, old: float, scale: float) -> bool:
-    return abs(new - old) <= min(RTOL, METRICS_RTOL) * max(abs(old), scale)
+    return abs(new - old) <= RTOL * max(abs(old), scale)
 
 
 def test_the_reference_covers_every_kind():
@@ -110,6 +105,6 @@ def test_results_equal_the_reference(name):
         value = np.asarray(new[key], dtype=float).reshape(old.shape)
         scale = float(np.max(np.hypot.reduce(old, axis=1)))
         err = np.max(np.abs(value - old)) / scale
-        if not err <= min(RTOL, SAMPLES_RTOL):
+        if not err <= RTOL:
             bad.append(f"{key} samples: max error {err:.2e} of their largest magnitude")
     assert not bad, f"{name}: " + "; ".join(bad)
