@@ -34,6 +34,10 @@ from make_exactness_reference import numbers  # noqa: E402
 from dtclab.engine.metrics import DEVICE_LOSS_KEYS, THERMAL_KEYS  # noqa: E402
 
 REFERENCE = json.loads((DATA / "exactness_reference.json").read_text())
+#: The room a change that reorders arithmetic (a speed-up) has against the recorded reference; it
+#: is a statement of what the project allows, not a fit to today's error: measured ≤ 7.3e-14
+#: (metrics, shyu-field-weakening's ripple factor; half of the metrics equal bit for bit) and
+#: ≤ 2.3e-14 (samples, mptc-d1's torque). At 1e-14 30 of the 53 scenarios fail: the comparison bites.
 RTOL = 1e-12
 
 _FAMILY = {
