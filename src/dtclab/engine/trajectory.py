@@ -32,6 +32,7 @@ from ..model.propagation import (
     modes,
     product,
     reuse_tolerance,
+    saliency_term,
     spectral_bound,
     stator_current,
     step,
@@ -120,7 +121,7 @@ def _salient_step(psi_s: complex, psi_r: complex, u: complex, phi, g: complex):
     saliency term in line: the nodes step with it three times per sub-interval, where the loop's
     step keeps it a call."""
     es = psi_s - g * u
-    salient = psi_r * psi_r * (phi[4] * es.conjugate() + phi[5] * u.conjugate()) + phi[6] * u
+    salient = saliency_term(psi_r, es, u, phi[4], phi[5], phi[6])
     return (g * u + phi[0] * es + phi[1] * psi_r) + salient, phi[3] * psi_r
 
 

@@ -289,9 +289,16 @@ def step(psi_s: complex, psi_r: complex, u: complex, phi, gain):
 
 @numba.njit(cache=True)
 def _saliency_step(psi_r: complex, es: complex, u: complex, s1: complex, s2: complex, s3: complex) -> complex:
-    """:func:`step`'s saliency term ``ψ_m² [s1 conj(ψ_s − g u) + s2 conj(u)] + s3 u`` [Wb],
-    ``es = ψ_s − g u``: kept a call (:func:`~dtclab.common.inlining.noinline`)."""
+    """:func:`saliency_term` kept a call (:func:`~dtclab.common.inlining.noinline`): the loop's
+    kernels pay no code for it on the induction machine."""
     noinline()
+    return saliency_term(psi_r, es, u, s1, s2, s3)
+
+
+@numba.njit(cache=True, inline="always")
+def saliency_term(psi_r: complex, es: complex, u: complex, s1: complex, s2: complex, s3: complex) -> complex:
+    """:func:`step`'s saliency term ``ψ_m² [s1 conj(ψ_s − g u) + s2 conj(u)] + s3 u`` [Wb],
+    ``es = ψ_s − g u``; in line where a PMSM's state is stepped many times (the metrics' nodes)."""
     return psi_r * psi_r * (s1 * np.conj(es) + s2 * np.conj(u)) + s3 * u
 
 
